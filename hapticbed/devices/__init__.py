@@ -1,0 +1,15 @@
+"""Devices: one module per device, registered by `model` name (hapticbed.registry.devices)."""
+
+from __future__ import annotations
+
+from hapticbed.devices.base import Device, HandSpec, models_dir
+from hapticbed.devices.fivebar import FiveBar
+from hapticbed.devices.onedof import OneDof
+
+
+def build(scenario) -> Device:
+    """The scenario's device with its MJCF spec customised (not yet compiled)."""
+    return scenario.device.build(scenario.physics)
+
+
+__all__ = ["Device", "FiveBar", "HandSpec", "OneDof", "build", "models_dir"]

@@ -1,0 +1,163 @@
+"""What the servo loop needs from a device, whatever its kinematics.
+
+A device is an MJCF model plus the few facts the controller needs: which joints its encoders
+read, the forward kinematics x = f(q) and Jacobian J(q) of the handle in task coordinates,
+its motors (MuJoCo actuators with their transmission ratio and torque limit), and how to add
+the operator's hand to the model. The loop knows no device by name.
+
+Hot-path methods (`fk`, `jacobian`) take and return Python floats: at 1 kHz a 2-DOF tick's
+math costs ~2.5 us in scalars and ~10 us with small numpy arrays (measured-facts.md). The
+`*_batch` versions take arrays of samples for post-processing.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from operator import mul
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+MODELS_DIR = Path(__file__).resolve().parent.parent.parent / "models"
+_INTEGRATORS = {
+    "euler": mujoco.mjtIntegrator.mjINT_EULER,
+    "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+    "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
+    "rk4": mujoco.mjtIntegrator.mjINT_RK4,
+}
+
+
+def models_dir() -> Path:
+    """The MJCF folder: the source tree's models/, or the copy installed with the package."""
+    if MODELS_DIR.is_dir():
+        return MODELS_DIR
+    return Path(__file__).resolve().parent.parent / "models"
+
+
+@dataclass(frozen=True)
+class HandSpec:
+    """Operator hand to add to the model: a mass rigidly held on the handle plus a
+    Cartesian spring-damper (stiffness K_h, damping B_h) to a reference point, and a force
+    source, both evaluated by MuJoCo on every physics step (site actuators, refsite=origin)."""
+
+    mass_kg: float
+    stiffness_n_per_m: float
+    damping_n_s_per_m: float
+
+
+class Device:
+    """Base class: subclasses set the class attributes and implement fk/jacobian."""
+
+    name: str = ""
+    model_file: str = ""
+    n_task: int = 0  # task-space dimension (handle coordinates the walls act in)
+    sensed_joints: tuple[str, ...] = ()  # encoder joints = controller's configuration q
+    motors: tuple[str, ...] = ()  # actuator names driven by the controller
+    task_axes: tuple[tuple[float, float, float], ...] = ()  # world unit vector per task axis
+
+    def __init__(self, cfg, physics_cfg) -> None:
+        self.cfg = cfg
+        spec = mujoco.MjSpec.from_file(str(models_dir() / self.model_file))
+        spec.option.timestep = physics_cfg.timestep_s
+        spec.option.integrator = _INTEGRATORS[physics_cfg.integrator]
+        self.customize(spec)
+        self.spec = spec
+        self._hand_added = False
+
+    # -- model construction ---------------------------------------------------------------
+    def customize(self, spec: mujoco.MjSpec) -> None:
+        """Apply scenario device parameters to the MJCF spec before compiling."""
+
+    def add_payload(self, spec: mujoco.MjSpec, name: str, mass_kg: float) -> None:
+        """A point mass rigidly fixed at the handle (Koul et al.: 70 g on the end-effector)."""
+        if mass_kg <= 0:
+            return
+        site = spec.site("handle")
+        parent = site.parent
+        body = parent.add_body(name=name, pos=site.pos)
+        body.mass = mass_kg
+        body.inertia = [1e-7, 1e-7, 1e-7]
+        body.explicitinertial = True
+        body.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.012, 0, 0],
+                      rgba=[0.9, 0.6, 0.1, 0.8], contype=0, conaffinity=0, mass=0, density=0)
+
+    def add_hand(self, hand: HandSpec) -> None:
+        """Add the hand mass and, per task axis, a spring-damper actuator and a force actuator."""
+        spec = self.spec
+        self.add_payload(spec, "hand", hand.mass_kg)
+        # All spring-dampers first, then all force sources: one contiguous ctrl slice.
+        for i, axis in enumerate(self.task_axes):
+            a = spec.add_actuator(name=f"hand_spring{i}", target="handle", refsite="origin")
+            a.trntype = mujoco.mjtTrn.mjTRN_SITE
+            a.gear = list(axis) + [0.0, 0.0, 0.0]
+            a.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+            a.gainprm[0] = hand.stiffness_n_per_m
+            a.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+            a.biasprm[0:3] = [0.0, -hand.stiffness_n_per_m, -hand.damping_n_s_per_m]
+            a.ctrllimited = False
+        for i, axis in enumerate(self.task_axes):
+            f = spec.add_actuator(name=f"hand_force{i}", target="handle", refsite="origin")
+            f.trntype = mujoco.mjtTrn.mjTRN_SITE
+            f.gear = list(axis) + [0.0, 0.0, 0.0]
+            f.gainprm[0] = 1.0
+            f.ctrllimited = False
+        self._hand_added = True
+
+    def compile(self) -> tuple[mujoco.MjModel, mujoco.MjData]:
+        """Compile the spec, set up the initial state, and cache ids for the loop."""
+        m = self.spec.compile()
+        d = mujoco.MjData(m)
+        self.model, self.data = m, d
+        self.qpos_adr = [int(m.jnt_qposadr[m.joint(j).id]) for j in self.sensed_joints]
+        self.dof_adr = [int(m.jnt_dofadr[m.joint(j).id]) for j in self.sensed_joints]
+        self.motor_ids = [m.actuator(a).id for a in self.motors]
+        self.motor_gear = [float(m.actuator_gear[i, 0]) for i in self.motor_ids]
+        self.motor_limit = [float(m.actuator_ctrlrange[i, 1]) for i in self.motor_ids]
+        self.handle_site = m.site("handle").id
+        if self._hand_added:
+            self.hand_spring_ids = [m.actuator(f"hand_spring{i}").id for i in range(self.n_task)]
+            self.hand_force_ids = [m.actuator(f"hand_force{i}").id for i in range(self.n_task)]
+        self.set_initial_state(m, d)
+        mujoco.mj_forward(m, d)
+        return m, d
+
+    def set_initial_state(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
+        """Put the device at the scenario's initial handle position and velocity."""
+
+    # -- kinematics (hot path: Python floats) ---------------------------------------------
+    def fk(self, q: Sequence[float]) -> list[float]:
+        raise NotImplementedError
+
+    def jacobian(self, q: Sequence[float]) -> list[list[float]]:
+        """J[i][j] = d x_i / d q_j for task axis i and sensed joint j."""
+        raise NotImplementedError
+
+    def kinematics(self, q: Sequence[float], qd: Sequence[float]):
+        """(x, v, J) at once: x = f(q), v = J q', the servo tick's one kinematics call."""
+        jm = self.jacobian(q)
+        return self.fk(q), [sum(map(mul, row, qd)) for row in jm], jm
+
+    def joint_torque(self, jm: list[list[float]], f: Sequence[float]) -> list[float]:
+        """tau = J^T f."""
+        return [sum(map(mul, col, f)) for col in zip(*jm)]
+
+    # -- post-processing (arrays of samples) ----------------------------------------------
+    def fk_batch(self, q: np.ndarray) -> np.ndarray:
+        """(N, n_joints) -> (N, n_task)."""
+        return np.array([self.fk(row) for row in q])
+
+    def jacobian_batch(self, q: np.ndarray) -> np.ndarray:
+        """(N, n_joints) -> (N, n_task, n_joints)."""
+        return np.array([self.jacobian(row) for row in q])
+
+    def handle_task_position(self) -> list[float]:
+        """The handle's true task coordinates from MuJoCo (site_xpos projected on task axes)."""
+        p = self.data.site_xpos[self.handle_site]
+        return [float(p[0] * a[0] + p[1] * a[1] + p[2] * a[2]) for a in self.task_axes]
+
+    @property
+    def motor_joint_limits(self) -> list[float]:
+        """Joint-side torque (or force) limit of each motor: gear x shaft limit."""
+        return [g * lim for g, lim in zip(self.motor_gear, self.motor_limit)]

@@ -1,0 +1,77 @@
+"""1-DOF linear device (models/onedof.xml): x = q, J = 1 (Colgate & Schenkel 1997)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Annotated, Literal
+
+import mujoco
+import numpy as np
+from pydantic import Field
+
+from hapticbed.devices.base import Device
+from hapticbed.registry import Block, devices
+
+
+@devices.register
+class OneDofParams(Block):
+    """Scenario `[device] model = "onedof"`: mass m, viscous damping b, Coulomb friction."""
+
+    model: Literal["onedof"]
+    mass_kg: Annotated[float, Field(gt=0)] = 0.5
+    damping_n_s_per_m: Annotated[float, Field(ge=0)] = 0.5
+    coulomb_n: Annotated[float, Field(ge=0)] = 0.0
+    force_limit_n: Annotated[float, Field(gt=0)] = 20.0
+    motor_time_constant_s: Annotated[float, Field(ge=0)] = 0.0
+    initial_position_m: float = 0.0
+    initial_velocity_m_per_s: float = 0.0
+    payload_kg: Annotated[float, Field(ge=0)] = 0.0
+
+    def build(self, physics) -> OneDof:
+        return OneDof(self, physics)
+
+
+class OneDof(Device):
+    name = "onedof"
+    model_file = "onedof.xml"
+    n_task = 1
+    sensed_joints = ("x",)
+    motors = ("motor",)
+    task_axes = ((1.0, 0.0, 0.0),)
+    encoder_ratio = 1.0
+
+    def customize(self, spec: mujoco.MjSpec) -> None:
+        c = self.cfg
+        body = spec.body("slider")
+        body.mass = c.mass_kg
+        j = spec.joint("x")
+        j.damping = [c.damping_n_s_per_m, 0.0, 0.0]  # linear term only
+        j.frictionloss = c.coulomb_n
+        a = spec.actuator("motor")
+        a.ctrlrange = [-c.force_limit_n, c.force_limit_n]
+        if c.motor_time_constant_s > 0:
+            a.dyntype = mujoco.mjtDyn.mjDYN_FILTEREXACT
+            a.dynprm[0] = c.motor_time_constant_s
+        self.add_payload(spec, "payload", c.payload_kg)
+
+    def set_initial_state(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
+        d.qpos[0] = self.cfg.initial_position_m
+        d.qvel[0] = self.cfg.initial_velocity_m_per_s
+
+    def fk(self, q: Sequence[float]) -> list[float]:
+        return [q[0]]
+
+    def jacobian(self, q: Sequence[float]) -> list[list[float]]:
+        return [[1.0]]
+
+    def kinematics(self, q: Sequence[float], qd: Sequence[float]):
+        return [q[0]], [qd[0]], [[1.0]]
+
+    def joint_torque(self, jm: list[list[float]], f: Sequence[float]) -> list[float]:
+        return [f[0]]
+
+    def fk_batch(self, q: np.ndarray) -> np.ndarray:
+        return q[:, :1].copy()
+
+    def jacobian_batch(self, q: np.ndarray) -> np.ndarray:
+        return np.ones((q.shape[0], 1, 1))

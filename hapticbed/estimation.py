@@ -1,0 +1,189 @@
+"""Velocity estimation from sampled, quantized positions (one estimator per scenario).
+
+All run per axis on the sensed coordinates, in Python scalars (the servo loop's hot path):
+- backward difference  v(n) = (y(n) - y(n-1)) / T                  (Koul et al., E(z) term)
+- filtered difference  the same followed by a Butterworth low-pass designed with
+  scipy.signal.butter and run as a direct-form-II-transposed IIR (identical to lfilter)
+- Kalman               constant-velocity (pure inertia) model per axis, matrices built with
+  filterpy (Q_discrete_white_noise); the loop runs the same predict/update equations, Joseph
+  form included, in scalars, since filterpy's KalmanFilter costs ~30 us per axis per tick.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Annotated, Literal
+
+import numpy as np
+from pydantic import Field
+from scipy import signal
+
+from hapticbed.registry import Block, ConfigError, estimators
+
+
+class Estimator:
+    """Base: `reset(y0)` then `update(y) -> velocity` once per servo tick."""
+
+    def reset(self, y0: Sequence[float]) -> None:
+        raise NotImplementedError
+
+    def update(self, y: Sequence[float]) -> list[float]:
+        raise NotImplementedError
+
+
+class BackwardDifference(Estimator):
+    def __init__(self, period_s: float) -> None:
+        self.inv_t = 1.0 / period_s
+
+    def reset(self, y0: Sequence[float]) -> None:
+        self.prev = list(y0)
+
+    def update(self, y: Sequence[float]) -> list[float]:
+        inv_t = self.inv_t
+        v = [(a - b) * inv_t for a, b in zip(y, self.prev)]
+        self.prev = list(y)
+        return v
+
+
+def butter_lowpass(order: int, cutoff_hz: float, rate_hz: float) -> tuple[np.ndarray, np.ndarray]:
+    """Digital Butterworth low-pass (b, a) at the servo rate."""
+    if not 0 < cutoff_hz < rate_hz / 2:
+        raise ConfigError(f"estimator.cutoff_hz: expected a cutoff below the Nyquist rate "
+                         f"{rate_hz / 2:g} Hz, got {cutoff_hz:g}")
+    b, a = signal.butter(order, cutoff_hz, btype="low", fs=rate_hz)
+    return b / a[0], a / a[0]
+
+
+class FilteredDifference(Estimator):
+    """Backward difference then IIR low-pass, direct form II transposed, per axis:
+    o = b0 w + z0;  z_i = b_(i+1) w + z_(i+1) - a_(i+1) o;  z_(n-1) = b_n w - a_n o."""
+
+    def __init__(self, period_s: float, order: int, cutoff_hz: float) -> None:
+        self.inv_t = 1.0 / period_s
+        b, a = butter_lowpass(order, cutoff_hz, 1.0 / period_s)
+        self.b, self.a = b.tolist(), a.tolist()
+        self.taps = list(zip(self.b[1:], self.a[1:]))
+
+    def reset(self, y0: Sequence[float]) -> None:
+        self.prev = list(y0)
+        self.z = [[0.0] * (len(self.b) - 1) for _ in y0]
+
+    def update(self, y: Sequence[float]) -> list[float]:
+        b0, inv_t, taps = self.b[0], self.inv_t, self.taps
+        last = len(taps) - 1
+        out = []
+        for yi, pi, z in zip(y, self.prev, self.z):
+            w = (yi - pi) * inv_t
+            o = b0 * w + z[0]
+            for i in range(last):
+                bi, ai = taps[i]
+                z[i] = bi * w + z[i + 1] - ai * o
+            bi, ai = taps[last]
+            z[last] = bi * w - ai * o
+            out.append(o)
+        self.prev = y
+        return out
+
+
+def kalman_matrices(period_s: float, process_noise: float, measurement_noise: float):
+    """F, H, Q, R of the constant-velocity model, built with filterpy."""
+    from filterpy.common import Q_discrete_white_noise
+
+    f = np.array([[1.0, period_s], [0.0, 1.0]])
+    h = np.array([[1.0, 0.0]])
+    q = Q_discrete_white_noise(dim=2, dt=period_s, var=process_noise)
+    r = np.array([[measurement_noise]])
+    return f, h, q, r
+
+
+def filterpy_kalman(period_s: float, process_noise: float, measurement_noise: float, y0: float):
+    """The reference filterpy KalmanFilter for one axis (used by tests and for design)."""
+    from filterpy.kalman import KalmanFilter
+
+    kf = KalmanFilter(dim_x=2, dim_z=1)
+    kf.F, kf.H, kf.Q, kf.R = kalman_matrices(period_s, process_noise, measurement_noise)
+    kf.x = np.array([[y0], [0.0]])
+    kf.P = initial_covariance(measurement_noise, process_noise, period_s)
+    return kf
+
+
+def initial_covariance(measurement_noise: float, process_noise: float, period_s: float) -> np.ndarray:
+    """Position known to the sensor noise; velocity uncertain by one tick's worth of noise."""
+    return np.diag([measurement_noise, measurement_noise / period_s**2])
+
+
+class Kalman(Estimator):
+    """Per-axis constant-velocity Kalman filter in scalars (same equations as filterpy)."""
+
+    def __init__(self, period_s: float, process_noise: float, measurement_noise: float) -> None:
+        self.t = period_s
+        f, h, q, r = kalman_matrices(period_s, process_noise, measurement_noise)
+        self.q00, self.q01, self.q11 = float(q[0, 0]), float(q[0, 1]), float(q[1, 1])
+        self.r = float(r[0, 0])
+        self.p0 = initial_covariance(measurement_noise, process_noise, period_s)
+
+    def reset(self, y0: Sequence[float]) -> None:
+        p = self.p0
+        self.state = [[float(y), 0.0, float(p[0, 0]), float(p[0, 1]), float(p[1, 1])] for y in y0]
+
+    def update(self, y: Sequence[float]) -> list[float]:
+        t, r, q00, q01, q11 = self.t, self.r, self.q00, self.q01, self.q11
+        out = []
+        for z, s in zip(y, self.state):
+            x0, x1, p00, p01, p11 = s
+            # predict: x = F x, P = F P F' + Q
+            x0 = x0 + t * x1
+            p00, p01, p11 = p00 + t * p01 + t * (p01 + t * p11) + q00, p01 + t * p11 + q01, p11 + q11
+            # update, Joseph form P = (I-KH) P (I-KH)' + K R K' (filterpy's KalmanFilter.update)
+            s_ = p00 + r
+            k0, k1 = p00 / s_, p01 / s_
+            e = z - x0
+            x0 += k0 * e
+            x1 += k1 * e
+            a = 1.0 - k0
+            n00 = a * a * p00 + k0 * r * k0
+            n01 = a * (p01 - k1 * p00) + k0 * r * k1
+            n11 = (p11 - k1 * p01) - k1 * (p01 - k1 * p00) + k1 * r * k1
+            s[:] = (x0, x1, n00, n01, n11)
+            out.append(x1)
+        return out
+
+
+@estimators.register
+class DifferenceParams(Block):
+    """`[estimator] type = "difference"`: backward difference."""
+
+    type: Literal["difference"]
+
+    def build(self, period_s: float, resolution: Sequence[float], noise_std: float) -> Estimator:
+        return BackwardDifference(period_s)
+
+
+@estimators.register
+class FilteredDifferenceParams(Block):
+    """`type = "filtered_difference"`: backward difference + Butterworth low-pass (Koul Fig. 6)."""
+
+    type: Literal["filtered_difference"]
+    cutoff_hz: Annotated[float, Field(gt=0)] = 100.0
+    order: Annotated[int, Field(ge=1, le=8)] = 2
+
+    def build(self, period_s: float, resolution: Sequence[float], noise_std: float) -> Estimator:
+        return FilteredDifference(period_s, self.order, self.cutoff_hz)
+
+
+@estimators.register
+class KalmanParams(Block):
+    """`type = "kalman"`: constant-velocity Kalman filter per axis. `process_noise` is the
+    white-acceleration variance q ((unit/s^2)^2); `measurement_noise` the variance r, by
+    default res^2/12 (quantization) + noise_std^2."""
+
+    type: Literal["kalman"]
+    process_noise: Annotated[float, Field(gt=0)] = 1e3
+    measurement_noise: Annotated[float, Field(gt=0)] | None = None
+
+    def build(self, period_s: float, resolution: Sequence[float], noise_std: float) -> Estimator:
+        r = self.measurement_noise
+        if r is None:
+            res = max(resolution) if resolution else 0.0
+            r = max(res * res / 12.0 + noise_std**2, 1e-14)
+        return Kalman(period_s, self.process_noise, r)

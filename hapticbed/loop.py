@@ -1,0 +1,220 @@
+"""The servo loop: the only place that steps the physics.
+
+One servo tick at period T = substeps x timestep, as a digital haptic controller runs it:
+
+    sample q (encoders: quantization, noise)  ->  estimate q' (difference / filter / Kalman)
+    ->  x = f(q), v = J q'  ->  f = renderer(t, x, v)  ->  tau = J^T f
+    ->  u = allocate(tau) (saturation)  ->  delay n ticks  ->  hold u in ctrl (ZOH)
+    ->  operator writes the hand's references  ->  mj_step x substeps
+
+Everything per tick is Python scalars and a few slice copies into preallocated arrays; the
+arrays of what the controller saw and of the ground truth (qpos, qvel, actuator forces) are
+turned into task-space series after the run (`Result`). A run that diverges stops and is a
+result (`diverged_at_s`), not an exception.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from hapticbed import actuation, devices, rendering, sensing
+from hapticbed.rendering.base import LoopContext
+
+
+@dataclass
+class Result:
+    """Everything a run produced. Arrays have one row per servo tick."""
+
+    scenario: object
+    device: object
+    renderer: object
+    operator: object
+    t: np.ndarray
+    # what the controller saw and did
+    q_meas: np.ndarray
+    x_meas: np.ndarray
+    v_est: np.ndarray
+    f_cmd: np.ndarray
+    tau_cmd: np.ndarray
+    u_cmd: np.ndarray
+    u_applied: np.ndarray
+    channels: dict[str, np.ndarray]
+    # ground truth
+    qpos: np.ndarray
+    qvel: np.ndarray
+    actuator_force: np.ndarray
+    diverged_at_s: float | None
+    wall_time_s: float
+    metrics: dict[str, object] = field(default_factory=dict)
+
+    # derived ground truth ----------------------------------------------------------------
+    @property
+    def q_true(self) -> np.ndarray:
+        return self.qpos[:, self.device.qpos_adr]
+
+    @property
+    def x_true(self) -> np.ndarray:
+        return self.device.fk_batch(self.q_true)
+
+    @property
+    def v_true(self) -> np.ndarray:
+        j = self.device.jacobian_batch(self.q_true)
+        return np.einsum("nij,nj->ni", j, self.qvel[:, self.device.dof_adr])
+
+    @property
+    def joint_torque(self) -> np.ndarray:
+        """Motor torque actually applied at the joints (after lag), N m (or N)."""
+        dev = self.device
+        return self.actuator_force[:, dev.motor_ids] * np.asarray(dev.motor_gear)
+
+    @property
+    def f_applied(self) -> np.ndarray:
+        """Force the motors apply at the handle, f = J^-T tau (true configuration)."""
+        j = self.device.jacobian_batch(self.q_true)
+        return np.linalg.solve(np.transpose(j, (0, 2, 1)), self.joint_torque[..., None])[..., 0]
+
+    @property
+    def device_power_w(self) -> np.ndarray:
+        """Mechanical power the motors deliver, sum_i tau_i q'_i (> 0: energy into the system)."""
+        return np.sum(self.joint_torque * self.qvel[:, self.device.dof_adr], axis=1)
+
+    @property
+    def device_energy_j(self) -> np.ndarray:
+        """Cumulative motor work, trapezoidal at the servo rate."""
+        p = self.device_power_w
+        dt = self.scenario.servo_period_s
+        return np.concatenate([[0.0], np.cumsum(0.5 * (p[1:] + p[:-1]) * dt)])
+
+    @property
+    def hand_force(self) -> np.ndarray | None:
+        dev = self.device
+        if not getattr(dev, "_hand_added", False):
+            return None
+        return (self.actuator_force[:, dev.hand_spring_ids]
+                + self.actuator_force[:, dev.hand_force_ids])
+
+    @property
+    def depth(self) -> np.ndarray | None:
+        return self.renderer.depth(self.x_true)
+
+
+class Loop:
+    """A scenario's blocks wired together, ready to `run()`."""
+
+    def __init__(self, scenario, renderer: rendering.Renderer | None = None) -> None:
+        self.scenario = s = scenario
+        self.device = devices.build(s)
+        self.operator = s.operator.build()
+        self.operator.prepare(self.device)
+        self.model, self.data = self.device.compile()
+        self.period = s.servo_period_s
+        self.n_ticks = s.n_ticks
+        self.substeps = s.substeps
+        self.ctx = LoopContext(self.device, self.period, self.n_ticks, s)
+        rng = np.random.default_rng(s.seed)
+        self.sensor = sensing.Encoders(self.device, s.sensing, self.n_ticks, rng)
+        self.estimator = s.estimator.build(self.period, self.sensor.res, s.sensing.noise_std)
+        self.renderer = s.passivity.build(renderer if renderer is not None else s.environment.build())
+        self.allocator = s.actuation.build(self.device)
+        self.renderer.reset(self.ctx)
+        self.allocator.reset(self.ctx)
+        self.operator.reset(self.ctx)
+        nm, row0 = len(self.device.motor_ids), self.operator.rows[0]
+        self.data.ctrl[nm:nm + len(row0)] = row0  # the hand holds its start point from t = 0
+        mujoco.mj_forward(self.model, self.data)
+
+    def run(self, progress: Callable[[int, int], None] | None = None) -> Result:
+        s, dev, m, d = self.scenario, self.device, self.model, self.data
+        n, period, substeps = self.n_ticks, self.period, self.substeps
+        nj, nt, nm = len(dev.sensed_joints), dev.n_task, len(dev.motor_ids)
+        if dev.motor_ids != list(range(nm)):
+            raise RuntimeError("motors must be the first actuators of the model")
+        channels = self.renderer.channels
+        nch = len(channels)
+        width = nj + nt + nt + nt + nj + nm + nm
+
+        read, est = self.sensor.read, self.estimator.update
+        kin, jt = dev.kinematics, dev.joint_torque
+        force, allocate = self.renderer.force, self.allocator.allocate
+        delay = actuation.DelayLine(s.servo.delay_ticks, nm).push
+        op_rows = self.operator.rows
+        nctrl = nm + len(op_rows[0])
+        ctrl, dq, dv, daf = d.ctrl, d.qpos, d.qvel, d.actuator_force
+        renderer = self.renderer
+        vmax = s.metrics.divergence_speed_m_per_s
+        step = mujoco.mj_step
+        self.estimator.reset(read(dq.tolist(), 0))
+        every = max(16, n // 100)
+        diverged = None
+        log_q, log_v, log_f, log_c = [], [], [], []
+        t0 = time.perf_counter()
+        k = 0
+        for k in range(n):
+            t = k * period
+            qp = dq.tolist()
+            log_q.append(qp)
+            log_v.append(dv.tolist())
+            log_f.append(daf.tolist())
+            q = read(qp, k)
+            qd = est(q)
+            x, v, jm = kin(q, qd)
+            f = force(t, x, v)
+            tau = jt(jm, f)
+            u = allocate(tau)
+            ua = delay(u)
+            ctrl[0:nctrl] = ua + op_rows[k]
+            row = q + x + v + f + tau + u + ua
+            if nch:
+                row += renderer.values
+            log_c.append(row)
+            step(m, d, substeps)
+            if k & 15 == 15:  # every 16 ticks: runaway, NaN, MuJoCo's auto-reset; progress
+                if not max(map(abs, v)) < vmax or d.time < t:
+                    diverged = t + period
+                    k += 1
+                    break
+                if progress is not None and k % every < 16:
+                    progress(k, n)
+        else:
+            k = n
+        ctl = np.array(log_c, dtype=float).reshape(k, width + nch)
+        qpos = np.array(log_q, dtype=float).reshape(k, m.nq)
+        qvel = np.array(log_v, dtype=float).reshape(k, m.nv)
+        actf = np.array(log_f, dtype=float).reshape(k, m.nu)
+        wall = time.perf_counter() - t0
+        if progress is not None:
+            progress(k, n)
+        if diverged is None:
+            diverged = _truth_divergence(qvel, period, vmax * 10.0)
+        cols = np.cumsum([0, nj, nt, nt, nt, nj, nm, nm])
+        sl = [ctl[:, a:b] for a, b in zip(cols[:-1], cols[1:])]
+        chans = {name: ctl[:, width + i] for i, name in enumerate(channels)}
+        res = Result(
+            scenario=s, device=dev, renderer=self.renderer, operator=self.operator,
+            t=np.arange(k) * period, q_meas=sl[0], x_meas=sl[1], v_est=sl[2], f_cmd=sl[3],
+            tau_cmd=sl[4], u_cmd=sl[5], u_applied=sl[6], channels=chans,
+            qpos=qpos, qvel=qvel, actuator_force=actf, diverged_at_s=diverged, wall_time_s=wall,
+        )
+        from hapticbed import metrics  # late: metrics imports Result for typing only
+
+        res.metrics = metrics.compute(res)
+        return res
+
+
+def _truth_divergence(qvel: np.ndarray, period: float, limit: float) -> float | None:
+    """First tick whose true joint speed is non-finite or beyond `limit` (rad/s or m/s)."""
+    if qvel.size == 0:
+        return None
+    bad = ~np.isfinite(qvel).all(axis=1) | (np.abs(qvel).max(axis=1) > limit)
+    idx = np.flatnonzero(bad)
+    return float(idx[0] * period) if idx.size else None
+
+
+def run(scenario, progress: Callable[[int, int], None] | None = None) -> Result:
+    """Build and run a scenario."""
+    return Loop(scenario).run(progress)

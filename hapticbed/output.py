@@ -1,0 +1,52 @@
+"""Writing a run's outputs: DIR/<name>.json (metrics, scenario, seed, versions) and
+DIR/<name>.rrd (the Rerun recording). Files appear whole or not at all (temp + rename)."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+from hapticbed import record
+
+
+def _plain(v: Any) -> Any:
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    if hasattr(v, "item"):
+        return v.item()
+    return v
+
+
+def summary(res) -> dict[str, Any]:
+    """The JSON document of a run."""
+    s = res.scenario
+    return {
+        "scenario": s.to_dict(),
+        "seed": s.seed,
+        "metrics": {k: _plain(v) for k, v in res.metrics.items()},
+        "versions": record.versions(),
+        "servo_ticks": int(len(res.t)),
+        "wall_time_s": res.wall_time_s,
+    }
+
+
+def write_json(data: dict[str, Any], path: Path) -> Path:
+    tmp = path.with_suffix(path.suffix + ".part")
+    tmp.write_text(json.dumps(data, indent=2, sort_keys=False) + "\n", encoding="utf-8")
+    os.replace(tmp, path)
+    return path
+
+
+def save(res, out_dir: str | Path, recording: bool = True) -> dict[str, Path]:
+    """Write the run's JSON (and .rrd) into out_dir; returns the paths written."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    name = res.scenario.name
+    paths: dict[str, Path] = {}
+    if recording:
+        paths["rrd"] = record.write(res, out / f"{name}.rrd")
+    paths["json"] = write_json(summary(res), out / f"{name}.json")
+    return paths

@@ -1,0 +1,74 @@
+"""The renderer interface: an environment force law in task space.
+
+A renderer turns what the controller knows at a tick (time, measured handle position x,
+estimated velocity v) into the force f the device should display. The loop calls
+`reset(ctx)` once and `force(t, x, v)` every tick; it knows no renderer by name. Walls,
+dampers, friction, texture, boxes, bearings and passivity layers (which wrap another renderer)
+are each a module implementing this.
+
+Optional parts:
+- `channels` / `values`: extra per-tick signals (e.g. PO/PC energy), recorded by the loop.
+- `depth(x)`: contact depth for an array of positions (> 0 in contact), used by the metrics.
+- `geometry()`: what to draw in the 3D view (planes), used by the recorder.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any, Literal
+
+import numpy as np
+
+from hapticbed.registry import Block, renderers
+
+
+class LoopContext:
+    """What the loop offers a block at reset: the device, the servo period, the tick count."""
+
+    def __init__(self, device, period_s: float, n_ticks: int, scenario) -> None:
+        self.device = device
+        self.period_s = period_s
+        self.n_ticks = n_ticks
+        self.scenario = scenario
+
+
+class Renderer:
+    channels: tuple[str, ...] = ()
+
+    def reset(self, ctx: LoopContext) -> None:
+        """Called once before the first tick."""
+
+    def force(self, t: float, x: Sequence[float], v: Sequence[float]) -> list[float]:
+        raise NotImplementedError
+
+    @property
+    def values(self) -> list[float]:
+        """Current values of `channels` (read by the loop after each `force`)."""
+        return []
+
+    def depth(self, x: np.ndarray) -> np.ndarray | None:
+        """(N, n_task) positions -> (N,) contact depth in m (> 0 inside); None: no contact."""
+        return None
+
+    def geometry(self) -> list[dict[str, Any]]:
+        return []
+
+
+class NoRenderer(Renderer):
+    """Free space: zero force."""
+
+    def reset(self, ctx: LoopContext) -> None:
+        self.zero = [0.0] * ctx.device.n_task
+
+    def force(self, t: float, x: Sequence[float], v: Sequence[float]) -> list[float]:
+        return self.zero
+
+
+@renderers.register
+class NoRendererParams(Block):
+    """`[environment] type = "none"`: free space."""
+
+    type: Literal["none"]
+
+    def build(self) -> NoRenderer:
+        return NoRenderer()

@@ -1,0 +1,199 @@
+"""Scenario files: schema, loading, command-line overrides and clear errors.
+
+A scenario is declarative TOML (data, never executed). It is validated with pydantic against
+the models below: an unknown key, a wrong type or an out-of-range value becomes one
+:class:`ScenarioError` line naming the file, the field and what was expected.
+"""
+
+from __future__ import annotations
+
+import copy
+import tomllib
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    SerializeAsAny,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
+
+import hapticbed.blocks  # noqa: F401  (registers the built-in blocks)
+from hapticbed.registry import BLOCKS, Block, BlockError, describe
+
+
+class ScenarioError(Exception):
+    """Bad scenario input: the message is one line, ready for the user."""
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+PosFloat = Annotated[float, Field(gt=0)]
+NonNegFloat = Annotated[float, Field(ge=0)]
+
+
+# ------------------------------------------------------------------------- physics/servo
+class Physics(_Strict):
+    timestep_s: Annotated[float, Field(gt=0, le=0.01)] = 1e-4
+    integrator: Literal["euler", "implicitfast", "implicit", "rk4"] = "implicitfast"
+
+
+class Servo(_Strict):
+    rate_hz: Annotated[float, Field(gt=0, le=100_000)] = 1000.0
+    delay_ticks: Annotated[int, Field(ge=0, le=1000)] = 0
+
+
+class Sensing(_Strict):
+    """Position sensing. Encoders count on the motor shaft or on the joint; 0 counts = ideal.
+    A linear device uses `linear_resolution_m`. `noise_std` is in the sensed unit (rad or m)."""
+
+    encoder_counts_per_rev: Annotated[int, Field(ge=0)] = 0
+    encoder_side: Literal["motor", "joint"] = "joint"
+    linear_resolution_m: NonNegFloat = 0.0
+    noise_std: NonNegFloat = 0.0
+
+
+# ------------------------------------------------------------------------------- metrics
+class Metrics(_Strict):
+    bounce_hysteresis_m: NonNegFloat = 2e-5
+    settle_band_m: PosFloat = 2e-4
+    steady_window_s: PosFloat = 0.2
+    limit_cycle_window_s: PosFloat = 1.0
+    limit_cycle_min_amplitude_m: PosFloat = 2e-5
+    divergence_speed_m_per_s: PosFloat = 50.0
+
+
+class Record(_Strict):
+    enabled: bool = True
+    bodies_hz: PosFloat = 200.0
+
+
+class Scenario(_Strict):
+    """A whole experiment. Block sections (device, estimator, environment, passivity,
+    actuation, operator) are validated against the registered block their `type` (device:
+    `model`) names; see hapticbed.registry."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True)
+
+    name: Annotated[str, Field(pattern=r"^[A-Za-z0-9_.-]+$")]
+    description: str = ""
+    seed: Annotated[int, Field(ge=0)] = 0
+    duration_s: Annotated[float, Field(gt=0, le=3600)] = 1.0
+    device: SerializeAsAny[Block]
+    physics: Physics = Physics()
+    servo: Servo = Servo()
+    sensing: Sensing = Sensing()
+    estimator: SerializeAsAny[Block] = {"type": "difference"}  # type: ignore[assignment]
+    environment: SerializeAsAny[Block] = {"type": "none"}  # type: ignore[assignment]
+    passivity: SerializeAsAny[Block] = {"type": "none"}  # type: ignore[assignment]
+    actuation: SerializeAsAny[Block] = {"type": "motor"}  # type: ignore[assignment]
+    operator: SerializeAsAny[Block] = {"type": "none"}  # type: ignore[assignment]
+    metrics: Metrics = Metrics()
+    record: Record = Record()
+
+    @field_validator("device", "estimator", "environment", "passivity", "actuation", "operator",
+                     mode="before")
+    @classmethod
+    def _block(cls, value: Any, info: ValidationInfo) -> Block:
+        return BLOCKS[info.field_name].validate(value)
+
+    @model_validator(mode="after")
+    def _consistent(self) -> Scenario:
+        substeps = 1.0 / (self.servo.rate_hz * self.physics.timestep_s)
+        if abs(substeps - round(substeps)) > 1e-6 * substeps or round(substeps) < 1:
+            raise BlockError(
+                "servo.rate_hz",
+                f"expected a rate whose period is a whole number of physics steps of "
+                f"{self.physics.timestep_s:g} s, got {self.servo.rate_hz:g} Hz ({substeps:.6g} steps)")
+        return self
+
+    @property
+    def substeps(self) -> int:
+        """Physics steps per servo tick (validated to be whole)."""
+        return int(round(1.0 / (self.servo.rate_hz * self.physics.timestep_s)))
+
+    @property
+    def servo_period_s(self) -> float:
+        return self.substeps * self.physics.timestep_s
+
+    @property
+    def n_ticks(self) -> int:
+        return int(round(self.duration_s / self.servo_period_s))
+
+    def to_dict(self) -> dict[str, Any]:
+        """The scenario as plain data (after overrides and defaults), JSON/TOML friendly."""
+        return self.model_dump(mode="json")
+
+    def with_(self, **overrides: Any) -> Scenario:
+        """A copy with dotted-key overrides: ``s.with_(**{"servo.rate_hz": 500})``."""
+        data = self.to_dict()
+        for key, value in overrides.items():
+            _set_dotted(data, key.replace("__", "."), value)
+        return _validate(data, f"<{self.name} with overrides>")
+
+
+# ------------------------------------------------------------------------------- loading
+def _set_dotted(data: dict[str, Any], key: str, value: Any) -> None:
+    parts = key.split(".")
+    node = data
+    for p in parts[:-1]:
+        if not isinstance(node.get(p), dict):
+            node[p] = {}
+        node = node[p]
+    node[parts[-1]] = value
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    """'servo.rate_hz=500' -> ('servo.rate_hz', 500); the value is read as TOML, else a string."""
+    if "=" not in text:
+        raise ScenarioError(f"--set {text!r}: expected KEY=VALUE, e.g. servo.rate_hz=500")
+    key, raw = text.split("=", 1)
+    key = key.strip()
+    if not key:
+        raise ScenarioError(f"--set {text!r}: empty key")
+    try:
+        value = tomllib.loads(f"v = {raw.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw.strip()
+    return key, value
+
+
+def _validate(data: dict[str, Any], source: str) -> Scenario:
+    try:
+        return Scenario.model_validate(data)
+    except BlockError as exc:
+        raise ScenarioError(f"{source}: {exc.loc}: {exc.message}") from None
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        loc = ".".join(str(p) for p in err["loc"]) or "<top level>"
+        more = len(exc.errors()) - 1
+        tail = f" (and {more} more problem{'s' if more > 1 else ''})" if more else ""
+        raise ScenarioError(f"{source}: {loc}: {describe(err)}{tail}") from None
+
+
+def load(path: str | Path, overrides: list[str] | dict[str, Any] | None = None) -> Scenario:
+    """Read, override and validate a scenario file; every problem is a one-line ScenarioError."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ScenarioError(f"{path}: no such scenario file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(f"{path}: cannot read: {exc}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+    data = copy.deepcopy(data)
+    items = overrides.items() if isinstance(overrides, dict) else [parse_override(o) for o in overrides or []]
+    for key, value in items:
+        _set_dotted(data, key, value)
+    source = str(path)
+    return _validate(data, source)

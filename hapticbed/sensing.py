@@ -1,0 +1,44 @@
+"""Position sensing as the controller sees it: encoder quantization and seeded noise.
+
+Encoders count on the motor shaft (resolution 2 pi / (counts x ratio) at the joint) or on the
+joint itself; a linear device uses a linear resolution in metres. Quantization rounds to the
+nearest count (a mid-tread quantizer, as Simulink's Quantizer block in Koul et al.); noise,
+when set, is added before quantization (analog sensors digitised by an ADC).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def resolution(device, cfg) -> list[float]:
+    """Sensor resolution per sensed coordinate (rad or m); 0 = ideal."""
+    n = len(device.sensed_joints)
+    if device.name == "onedof" or getattr(device, "linear", False):
+        return [cfg.linear_resolution_m] * n
+    if cfg.encoder_counts_per_rev == 0:
+        return [0.0] * n
+    ratio = device.encoder_ratio if cfg.encoder_side == "motor" else 1.0
+    return [2.0 * math.pi / (cfg.encoder_counts_per_rev * ratio)] * n
+
+
+class Encoders:
+    """Reads the sensed joints from MuJoCo's qpos and returns what the controller sees."""
+
+    def __init__(self, device, cfg, n_ticks: int, rng: np.random.Generator) -> None:
+        self.adr = list(device.qpos_adr)
+        self.res = resolution(device, cfg)
+        self.inv = [1.0 / r if r > 0 else 0.0 for r in self.res]
+        self.noise = (rng.normal(0.0, cfg.noise_std, size=(n_ticks + 1, len(self.adr))).tolist()
+                      if cfg.noise_std > 0 else None)
+
+    def read(self, qpos: list[float], k: int) -> list[float]:
+        """Sensed coordinates at tick k from the full qpos (as a list)."""
+        if self.noise is not None:
+            q = [qpos[a] + e for a, e in zip(self.adr, self.noise[k])]
+        else:
+            q = [qpos[a] for a in self.adr]
+        floor = math.floor
+        return [r * floor(a * i + 0.5) if r else a for a, r, i in zip(q, self.res, self.inv)]

@@ -1,0 +1,114 @@
+<!--
+  Kwon & Song (2006) hybrid haptic device (HHD): planar five-bar linkage, both active joints
+  coaxial, each driven by a motor (and, issue 3, a magnetic-particle brake) through 5:1 pulleys.
+  Source numbers: ../shared/seeds/000_*.txt, decoded in ../shared/seeds/README.md.
+
+  Geometry (all four links equal, base link of zero length, Kwon & Song Fig. 1 and Sec. 2):
+  the linkage is a rhombus and the handle is at
+      P = L (cos q1 + cos q2, sin q1 + sin q2),   L = 0.200 m.
+  Reference configuration (qpos = 0): every link along +x, handle at (2L, 0).
+  Distal link 3 hangs on link 1 and stays parallel to link 2 (q3 = q2 - q1); distal link 4 hangs
+  on link 2 and stays parallel to link 1 (q4 = q1 - q2). The loop is closed by a <connect>
+  equality between the tips of links 3 and 4.
+
+  Units: SI (m, kg, s, rad); the compiler is told angle="radian" so no number below is degrees.
+-->
+<mujoco model="fivebar">
+  <compiler angle="radian" autolimits="true"/>
+
+  <!-- 0.1 ms physics step (hapticbed default; the servo runs at 1 kHz over 10 substeps).
+       implicitfast integrates joint damping and the hand model's velocity gains implicitly.
+       Contacts are not used: the walls are virtual. -->
+  <option timestep="0.0001" integrator="implicitfast" gravity="0 0 -9.81">
+    <flag contact="disable"/>
+  </option>
+
+  <default>
+    <!-- Aluminium links, 20 x 8 mm section: 0.2 m x 0.02 m x 0.008 m x 2700 kg/m^3 = 0.086 kg
+         (guess: the paper gives no link masses). -->
+    <geom type="capsule" size="0.008" density="2700" rgba="0.7 0.7 0.75 1"/>
+    <!-- Joint friction at the link side: viscous 0.005 N m s/rad, Coulomb 0.02 N m (guess; Kwon
+         & Song give no friction data; magnitudes typical of ball-bearing joints and pulley
+         belts). Active joints add their drive-train friction below. -->
+    <joint type="hinge" axis="0 0 1" damping="0.002" frictionloss="0.005"/>
+    <!-- Friction rows tightened to twice the timestep (the minimum MuJoCo resolves) and a
+         near-rigid impedance: with the default solreffriction the friction row is not
+         passive under motor torque (../shared/notes/measured-facts.md). -->
+    <default class="active">
+      <!-- Active joints. Reflected inertia of the drive train (armature), at the joint:
+           Maxon 120 W BLDC rotor 8.5e-6 kg m^2 (EC 40 class, guess) through a 4.3:1 reducer
+           (guess: a 1 N m class motor with a one-stage planetary gives 4.44 N m) and the
+           5:1 pulleys: 8.5e-6 * (4.3 * 5)^2 = 3.93e-3 kg m^2, plus the brake rotor
+           (Ogura OPB-40N, 2.6e-4 kg m^2, guess) through 5:1: 6.5e-3. Total 1.04e-2 kg m^2.
+           Drive friction (guess): viscous 0.01 N m s/rad, Coulomb 0.03 N m at the joint. -->
+      <joint armature="0.0104" damping="0.01" frictionloss="0.03"
+             solreffriction="0.0002 1" solimpfriction="0.9999 0.9999 0.001"/>
+    </default>
+  </default>
+
+  <!-- Loop closure. The default solref (0.02 1) lets the handle closure open ~0.5 mm under fast
+       motion (measured-facts.md); a 0.5 ms time constant with a near-rigid impedance keeps it
+       below 1 um. tests/test_fivebar.py checks < 0.01 mm during hard wall impacts. -->
+  <equality>
+    <connect name="closure" body1="link3" body2="link4" anchor="0.2 0 0"
+             solref="0.0005 1" solimp="0.99 0.999 0.001"/>
+  </equality>
+
+  <worldbody>
+    <light pos="0 0.2 1" dir="0 0 -1"/>
+    <!-- Base and the coaxial axis of J1/J2. -->
+    <geom name="base" type="cylinder" size="0.02 0.01" pos="0 0 -0.03" rgba="0.3 0.3 0.3 1"
+          contype="0" conaffinity="0"/>
+    <!-- World reference frame for the hand model's Cartesian actuators (site transmission with
+         refsite: the actuator length is the handle position in this frame). -->
+    <site name="origin" pos="0 0 0" size="0.005"/>
+
+    <!-- Joint ranges: J1 -40..110 deg, J2 70..220 deg (README decoding "4 to 11", "7 22", the
+         minus sign lost in extraction). Over the rhombus they reach the paper's workspace
+         x -190..190 mm, y 90..320 mm: its corners need q1 in [-33, 99] deg and q2 in [81, 213]
+         deg. tests/test_fivebar.py checks every corner is reachable. -->
+    <body name="link1" pos="0 0 0">
+      <joint name="q1" class="active" range="-0.6981 1.9199"/>
+      <geom fromto="0 0 0 0.2 0 0" rgba="0.2 0.45 0.8 1"/>
+      <body name="link3" pos="0.2 0 0">
+        <joint name="q3" range="-3.1 3.1"/>
+        <geom fromto="0 0 0.012 0.2 0 0.012" rgba="0.2 0.45 0.8 1"/>
+        <site name="handle" pos="0.2 0 0.012" size="0.01" rgba="0.9 0.2 0.1 1"/>
+      </body>
+    </body>
+    <body name="link2" pos="0 0 0.024">
+      <joint name="q2" class="active" range="1.2217 3.8397"/>
+      <geom fromto="0 0 0 0.2 0 0" rgba="0.25 0.7 0.35 1"/>
+      <body name="link4" pos="0.2 0 0">
+        <joint name="q4" range="-3.1 3.1"/>
+        <geom fromto="0 0 -0.012 0.2 0 -0.012" rgba="0.25 0.7 0.35 1"/>
+      </body>
+    </body>
+  </worldbody>
+
+  <!-- The rhombus is singular when q2 - q1 reaches 0 (links folded) or pi (handle on the axis).
+       A fixed tendon q2 - q1 with a range is the mechanical stop that keeps it away from both:
+       30..165 deg. -->
+  <tendon>
+    <fixed name="spread" range="0.5236 2.8798">
+      <joint joint="q2" coef="1"/>
+      <joint joint="q1" coef="-1"/>
+    </fixed>
+  </tendon>
+
+  <actuator>
+    <!-- Motors: control = torque at the motor/reducer output shaft, limit 4.44 N m (Kwon & Song
+         Sec. 2), 5:1 pulleys to the joint (gear 5, 22.2 N m at the joint). First-order lag with
+         the 7 ms motor time constant (Kwon & Song Sec. 3); the scenario may change it. -->
+    <general name="motor1" joint="q1" gear="5" ctrlrange="-4.44 4.44"
+             dyntype="filterexact" dynprm="0.007" gainprm="1"/>
+    <general name="motor2" joint="q2" gear="5" ctrlrange="-4.44 4.44"
+             dyntype="filterexact" dynprm="0.007" gainprm="1"/>
+  </actuator>
+
+  <keyframe>
+    <!-- Home: handle at (0, 0.2) m: q1 = 30 deg, q2 = 150 deg, so q3 = q2 - q1 = 120 deg and
+         q4 = -120 deg. qpos order follows the tree: q1, q3, q2, q4. -->
+    <key name="home" qpos="0.523599 2.094395 2.617994 -2.094395"/>
+  </keyframe>
+</mujoco>

@@ -104,7 +104,16 @@ class Result:
 
 
 class Loop:
-    """A scenario's blocks wired together, ready to `run()`."""
+    """A scenario's blocks wired together, ready to `run()`.
+
+    Extension points, so that new blocks never need an edit here:
+    - any block (renderer, allocator) with non-empty `channels` has its `values` recorded
+      every tick (Result.channels);
+    - `probes`: callables `probe(m, d)` run after *every physics step*; when there are any,
+      the tick's substeps are stepped one at a time (same cost as one nstep call). A block
+      adds one at reset through `ctx.probes` (e.g. to check a brake's power on every step);
+    - `on_tick(k, t)`: called after each tick's physics (e.g. wall-clock pacing).
+    """
 
     def __init__(self, scenario, renderer: rendering.Renderer | None = None) -> None:
         self.scenario = s = scenario
@@ -121,6 +130,7 @@ class Loop:
         self.estimator = s.estimator.build(self.period, self.sensor.res, s.sensing.noise_std)
         self.renderer = s.passivity.build(renderer if renderer is not None else s.environment.build())
         self.allocator = s.actuation.build(self.device)
+        self.probes = self.ctx.probes
         self.renderer.reset(self.ctx)
         self.allocator.reset(self.ctx)
         self.operator.reset(self.ctx)
@@ -128,13 +138,17 @@ class Loop:
         self.data.ctrl[nm:nm + len(row0)] = row0  # the hand holds its start point from t = 0
         mujoco.mj_forward(self.model, self.data)
 
-    def run(self, progress: Callable[[int, int], None] | None = None) -> Result:
+    def run(self, progress: Callable[[int, int], None] | None = None,
+            on_tick: Callable[[int, float], None] | None = None) -> Result:
         s, dev, m, d = self.scenario, self.device, self.model, self.data
         n, period, substeps = self.n_ticks, self.period, self.substeps
         nj, nt, nm = len(dev.sensed_joints), dev.n_task, len(dev.motor_ids)
         if dev.motor_ids != list(range(nm)):
             raise RuntimeError("motors must be the first actuators of the model")
-        channels = self.renderer.channels
+        chan_blocks = [b for b in (self.renderer, self.allocator) if getattr(b, "channels", ())]
+        channels = [c for b in chan_blocks for c in b.channels]
+        if len(set(channels)) != len(channels):
+            raise RuntimeError(f"two blocks record the same channel name: {channels}")
         nch = len(channels)
         width = nj + nt + nt + nt + nj + nm + nm
 
@@ -145,7 +159,7 @@ class Loop:
         op_rows = self.operator.rows
         nctrl = nm + len(op_rows[0])
         ctrl, dq, dv, daf = d.ctrl, d.qpos, d.qvel, d.actuator_force
-        renderer = self.renderer
+        probes = list(self.probes)
         vmax = s.metrics.divergence_speed_m_per_s
         step = mujoco.mj_step
         self.estimator.reset(read(dq.tolist(), 0))
@@ -170,9 +184,18 @@ class Loop:
             ctrl[0:nctrl] = ua + op_rows[k]
             row = q + x + v + f + tau + u + ua
             if nch:
-                row += renderer.values
+                for b in chan_blocks:
+                    row += b.values
             log_c.append(row)
-            step(m, d, substeps)
+            if probes:
+                for _ in range(substeps):
+                    step(m, d)
+                    for p in probes:
+                        p(m, d)
+            else:
+                step(m, d, substeps)
+            if on_tick is not None:
+                on_tick(k, t)
             if k & 15 == 15:  # every 16 ticks: runaway, NaN, MuJoCo's auto-reset; progress
                 if not max(map(abs, v)) < vmax or d.time < t:
                     diverged = t + period

@@ -23,13 +23,16 @@ from hapticbed.registry import Block, renderers
 
 
 class LoopContext:
-    """What the loop offers a block at reset: the device, the servo period, the tick count."""
+    """What the loop offers a block at reset: the device (its compiled `model` and `data`),
+    the servo period, the tick count, the scenario, and `probes`, a list a block may append
+    `probe(m, d)` callables to, run after every physics step."""
 
     def __init__(self, device, period_s: float, n_ticks: int, scenario) -> None:
         self.device = device
         self.period_s = period_s
         self.n_ticks = n_ticks
         self.scenario = scenario
+        self.probes: list = []
 
 
 class Renderer:

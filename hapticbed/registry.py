@@ -14,8 +14,11 @@ subclass, registered under its `type` literal.
 
 from __future__ import annotations
 
+import difflib
+import json
+from collections.abc import Sequence
 from importlib.metadata import entry_points
-from typing import Any, ClassVar, get_args
+from typing import Any, ClassVar, get_args, get_origin
 
 from pydantic import BaseModel, ConfigDict, ValidationError
 
@@ -82,36 +85,129 @@ class Registry:
                              f"expected one of {', '.join(self.names())}, got {name!r}")
         return self._items[name]
 
-    def validate(self, data: Any) -> Block:
-        """Validate a scenario section (a dict, or an already built Block)."""
+    def validate(self, data: Any, strict: bool = False) -> Block:
+        """Validate a scenario section (a dict, or an already built Block).
+
+        `strict`: validate as JSON data in pydantic's strict mode (scenario files): a string is
+        not a number, 1 is not a boolean, 2000.0 is not an integer; arrays fill tuples."""
         if isinstance(data, Block):
             data = data.model_dump(mode="json")
         if not isinstance(data, dict):
             raise BlockError(self.section, f"expected a table, got {data!r}")
         if self.key not in data:
             raise BlockError(f"{self.section}.{self.key}",
-                             f"missing (one of {', '.join(self.names())})")
+                             f"missing (expected one of {', '.join(self.names())})")
         cls = self.get(data[self.key])
         try:
+            if strict:
+                return cls.model_validate_json(json.dumps(data, default=_json_default), strict=True)
             return cls.model_validate(data)
         except ValidationError as exc:
             err = exc.errors()[0]
-            loc = ".".join([self.section, *[str(p) for p in err["loc"]]])
-            raise BlockError(loc, describe(err)) from None
+            loc, message = locate(err, cls)
+            raise BlockError(".".join([self.section, *loc]) if loc else self.section, message) from None
+
+
+def _json_default(v: Any) -> Any:
+    """numpy scalars become Python numbers; anything else (a TOML date) its text, which
+    the schema then rejects with the field's expected type."""
+    return v.item() if hasattr(v, "item") else str(v)
+
+
+def _model_at(model: Any, path: Sequence[Any]) -> type[BaseModel] | None:
+    """The pydantic model class found by following `path` (field names, list indices) from
+    `model`, or None if the path leaves the statically known models."""
+    node: Any = model
+    for part in path:
+        if isinstance(part, int):
+            continue
+        if not (isinstance(node, type) and issubclass(node, BaseModel)) or part not in node.model_fields:
+            return None
+        node = _inner_model(node.model_fields[part].annotation)
+    return node if isinstance(node, type) and issubclass(node, BaseModel) else None
+
+
+def _inner_model(ann: Any) -> Any:
+    if isinstance(ann, type) and issubclass(ann, BaseModel):
+        return ann
+    for arg in get_args(ann):
+        found = _inner_model(arg)
+        if found is not None:
+            return found
+    return None
+
+
+def _tuple_length(model: Any, path: Sequence[Any]) -> int | None:
+    """Fixed length of the tuple field at `path`, if it is one."""
+    parent = _model_at(model, path[:-1])
+    if parent is None or not isinstance(path[-1], str) or path[-1] not in parent.model_fields:
+        return None
+    ann = parent.model_fields[path[-1]].annotation
+    for cand in (ann, *get_args(ann)):
+        if get_origin(cand) is tuple:
+            args = get_args(cand)
+            return None if (not args or args[-1] is Ellipsis) else len(args)
+    return None
+
+
+def locate(err: dict[str, Any], model: Any = None) -> tuple[list[str], str]:
+    """A pydantic error as (dotted location parts, 'expected ..., got ...').
+
+    `model` is the class the error's location starts from; with it, an unknown key lists the
+    keys that table accepts, and a short tuple says how many items it needs."""
+    loc = list(err["loc"])
+    if err["type"] == "missing" and loc and isinstance(loc[-1], int):
+        n = _tuple_length(model, loc[:-1]) if model is not None else None
+        need = f"{n}" if n is not None else f"at least {loc[-1] + 1}"
+        return [str(p) for p in loc[:-1]], f"expected {need} items, got {err.get('input')!r}"
+    message = describe(err)
+    if err["type"] == "extra_forbidden" and model is not None:
+        parent = _model_at(model, loc[:-1])
+        if parent is not None:
+            keys = list(parent.model_fields)
+            close = difflib.get_close_matches(str(loc[-1]), keys, n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            message = f"unknown key{hint} (expected one of: {', '.join(keys)})"
+    return [str(p) for p in loc], message
+
+
+_KINDS = {
+    "float_type": "a number", "float_parsing": "a number", "int_type": "an integer",
+    "int_parsing": "an integer", "int_from_float": "an integer", "bool_type": "true or false",
+    "bool_parsing": "true or false", "string_type": "a string", "dict_type": "a table",
+    "model_type": "a table", "model_attributes_type": "a table", "list_type": "an array",
+    "tuple_type": "an array", "finite_number": "a finite number",
+}
+_BOUNDS = {"greater_than": (">", "gt"), "greater_than_equal": (">=", "ge"),
+           "less_than": ("<", "lt"), "less_than_equal": ("<=", "le")}
 
 
 def describe(err: dict[str, Any]) -> str:
-    """One pydantic error as 'what was expected, got what'."""
+    """One pydantic error as 'expected ..., got ...' (no pydantic phrasing)."""
     typ, msg, got = err["type"], err["msg"], err.get("input")
+    ctx = err.get("ctx") or {}
     if typ == "extra_forbidden":
         return "unknown key"
     if typ == "missing":
         return "missing required field"
     if typ == "literal_error":
-        return f"expected {err.get('ctx', {}).get('expected', msg)}, got {got!r}"
+        return f"expected {ctx.get('expected', msg)}, got {got!r}"
+    if typ in _KINDS:
+        return f"expected {_KINDS[typ]}, got {got!r}"
+    if typ in _BOUNDS:
+        op, key = _BOUNDS[typ]
+        bound = ctx.get(key)
+        return f"expected a number {op} {bound:g}, got {got!r}" if isinstance(bound, float) else \
+            f"expected a number {op} {bound}, got {got!r}"
+    if typ == "string_pattern_mismatch":
+        return f"expected a string matching {ctx.get('pattern')}, got {got!r}"
+    if typ in ("too_short", "too_long"):
+        bound = ctx.get("min_length") if typ == "too_short" else ctx.get("max_length")
+        word = "at least" if typ == "too_short" else "at most"
+        return f"expected {word} {bound} items, got {got!r}"
     if msg.startswith("Value error, "):
         return "expected " + msg[len("Value error, "):]
-    return f"{msg[0].lower()}{msg[1:]}, got {got!r}"
+    return f"expected valid input ({msg[0].lower()}{msg[1:]}), got {got!r}"
 
 
 devices = Registry("device", "device", "hapticbed.devices", key="model")

@@ -8,6 +8,8 @@ the models below: an unknown key, a wrong type or an out-of-range value becomes 
 from __future__ import annotations
 
 import copy
+import json
+import math
 import tomllib
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -24,7 +26,7 @@ from pydantic import (
 )
 
 import hapticbed.blocks  # noqa: F401  (registers the built-in blocks)
-from hapticbed.registry import BLOCKS, Block, BlockError, describe
+from hapticbed.registry import BLOCKS, Block, BlockError, _json_default, locate
 
 
 class ScenarioError(Exception):
@@ -102,7 +104,8 @@ class Scenario(_Strict):
                      mode="before")
     @classmethod
     def _block(cls, value: Any, info: ValidationInfo) -> Block:
-        return BLOCKS[info.field_name].validate(value)
+        strict = bool(info.context and info.context.get("strict"))
+        return BLOCKS[info.field_name].validate(value, strict=strict)
 
     @model_validator(mode="after")
     def _consistent(self) -> Scenario:
@@ -140,12 +143,21 @@ class Scenario(_Strict):
 
 
 # ------------------------------------------------------------------------------- loading
+class _NotATable(Exception):
+    def __init__(self, loc: str, value: Any) -> None:
+        self.loc, self.value = loc, value
+
+
 def _set_dotted(data: dict[str, Any], key: str, value: Any) -> None:
+    """data[a][b][c] = value for key 'a.b.c', creating missing tables (an unknown one is then
+    rejected by the schema as an unknown key); setting inside a non-table value is an error."""
     parts = key.split(".")
     node = data
-    for p in parts[:-1]:
-        if not isinstance(node.get(p), dict):
+    for i, p in enumerate(parts[:-1]):
+        if p not in node:
             node[p] = {}
+        elif not isinstance(node[p], dict):
+            raise _NotATable(".".join(parts[: i + 1]), node[p])
         node = node[p]
     node[parts[-1]] = value
 
@@ -165,17 +177,44 @@ def parse_override(text: str) -> tuple[str, Any]:
     return key, value
 
 
-def _validate(data: dict[str, Any], source: str) -> Scenario:
+def _non_finite(data: Any, path: str = "") -> tuple[str, float] | None:
+    """The first nan/inf number in the data (TOML allows them; no scenario field does)."""
+    if isinstance(data, float) and not math.isfinite(data):
+        return path, data
+    items = data.items() if isinstance(data, dict) else enumerate(data) if isinstance(data, list) else ()
+    for k, v in items:
+        found = _non_finite(v, f"{path}.{k}" if path else str(k))
+        if found:
+            return found
+    return None
+
+
+def _validate(data: dict[str, Any], source: str, sets: dict[str, str] | None = None) -> Scenario:
+    """Validate plain data (parsed TOML) as a Scenario, strictly: a string is not a number,
+    1 is not `true`, 2000.0 is not an integer. Every problem is a one-line ScenarioError
+    `source: field.path: expected ..., got ...`, naming the --set that caused it if any."""
+
+    def error(loc: str, message: str) -> ScenarioError:
+        for key, text in (sets or {}).items():
+            if loc == key or loc.startswith(key + ".") or key.startswith(loc + "."):
+                message += f" (from --set {text})"
+                break
+        return ScenarioError(f"{source}: {loc}: {message}")
+
+    bad = _non_finite(data)
+    if bad:
+        raise error(bad[0], f"expected a finite number, got {bad[1]}")
     try:
-        return Scenario.model_validate(data)
+        text = json.dumps(data, default=_json_default)
+        return Scenario.model_validate_json(text, strict=True, context={"strict": True})
     except BlockError as exc:
-        raise ScenarioError(f"{source}: {exc.loc}: {exc.message}") from None
+        raise error(exc.loc, exc.message) from None
     except ValidationError as exc:
-        err = exc.errors()[0]
-        loc = ".".join(str(p) for p in err["loc"]) or "<top level>"
-        more = len(exc.errors()) - 1
+        errs = exc.errors()
+        parts, message = locate(errs[0], Scenario)
+        more = len(errs) - 1
         tail = f" (and {more} more problem{'s' if more > 1 else ''})" if more else ""
-        raise ScenarioError(f"{source}: {loc}: {describe(err)}{tail}") from None
+        raise error(".".join(parts) or "<top level>", message + tail) from None
 
 
 def load(path: str | Path, overrides: list[str] | dict[str, Any] | None = None) -> Scenario:
@@ -192,8 +231,16 @@ def load(path: str | Path, overrides: list[str] | dict[str, Any] | None = None) 
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
     data = copy.deepcopy(data)
-    items = overrides.items() if isinstance(overrides, dict) else [parse_override(o) for o in overrides or []]
+    if isinstance(overrides, dict):
+        items = list(overrides.items())
+        sets = {k: f"{k}={v!r}" for k, v in items}
+    else:
+        items = [parse_override(o) for o in overrides or []]
+        sets = {k: o.strip() for (k, _), o in zip(items, overrides or [])}
     for key, value in items:
-        _set_dotted(data, key, value)
-    source = str(path)
-    return _validate(data, source)
+        try:
+            _set_dotted(data, key, value)
+        except _NotATable as exc:
+            raise ScenarioError(f"{path}: {exc.loc}: expected a table to set {key!r} in, "
+                                f"got {exc.value!r} (from --set {sets[key]})") from None
+    return _validate(data, str(path), sets)

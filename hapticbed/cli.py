@@ -83,6 +83,10 @@ def run(scenario_file: str, out_dir: str, sets: tuple[str, ...], spawn: bool, no
     from hapticbed import output
 
     s, loop = prepare(scenario_file, sets)
+    try:  # only now that the input is valid; a bad --out fails before the run, not after it
+        Path(out_dir).mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        fail(f"--out {out_dir}: cannot create the folder: {exc.strerror or exc}")
     res = loop.run(_progress(s.name))
     recording = s.record.enabled and not no_record
     paths = output.save(res, out_dir, recording=recording)

@@ -7,7 +7,9 @@ carries the full scenario (as JSON) and the versions, so a log alone is enough t
 Entity layout (timeline `sim`, a duration in seconds):
     /position/{true,measured}/<axis>     m
     /velocity/{true,estimated}/<axis>    m/s
-    /force/{commanded,applied,hand}/<axis>  N  (applied: by the motors at the handle, truth)
+    /force/{commanded,saturated,applied,hand}/<axis>  N  (commanded: the renderer's force;
+                                         saturated: what the clipped motor commands stand for;
+                                         applied: by the motors at the handle, truth)
     /torque/{commanded,applied}/<joint>  N m at the joint
     /energy/device                       J, cumulative motor work
     /contact/depth                       m (> 0 inside the environment)
@@ -63,7 +65,8 @@ def _axis_series(rec, root: str, times, arr: np.ndarray | None, names: Sequence[
 
 def _geoms(m: mujoco.MjModel, body: int) -> list:
     """Simple shapes for a body's geoms, in the body frame: capsules (MuJoCo's are centred
-    on geom_pos along local z; Rerun's start at the translation along +z), spheres, boxes."""
+    on geom_pos along local z; Rerun's start at the translation along +z), cylinders (both
+    centred, half-length size[1]), spheres, boxes. Other geom types are not drawn."""
     shapes = []
     for g in np.flatnonzero(m.geom_bodyid == body):
         typ, size, pos = m.geom_type[g], m.geom_size[g], m.geom_pos[g]
@@ -76,6 +79,9 @@ def _geoms(m: mujoco.MjModel, body: int) -> list:
             start = pos - size[1] * mat.reshape(3, 3)[:, 2]
             shapes.append(rr.Capsules3D(lengths=[2 * size[1]], radii=[size[0]], translations=[start],
                                         quaternions=[quat], colors=[color]))
+        elif typ == mujoco.mjtGeom.mjGEOM_CYLINDER:
+            shapes.append(rr.Cylinders3D(lengths=[2 * size[1]], radii=[size[0]], centers=[pos],
+                                         quaternions=[quat], colors=[color], fill_mode="solid"))
         elif typ == mujoco.mjtGeom.mjGEOM_SPHERE:
             shapes.append(rr.Ellipsoids3D(centers=[pos], half_sizes=[[size[0]] * 3], colors=[color],
                                           fill_mode="solid"))
@@ -102,6 +108,8 @@ def _bodies(rec, res, times_hz: float) -> None:
         pos[j] = d.xpos
         quat[j] = d.xquat[:, [1, 2, 3, 0]]  # MuJoCo wxyz -> Rerun xyzw
     times = rr.TimeColumn("sim", duration=res.t[idx])
+    for i, shape in enumerate(_geoms(m, 0)):  # the fixed base/rail, in world coordinates
+        rec.log(f"/world/bodies/world/geom{i}", shape, static=True)
     for b in range(1, m.nbody):
         name = m.body(b).name or f"body{b}"
         path = f"/world/bodies/{name}"
@@ -124,20 +132,41 @@ def _bodies(rec, res, times_hz: float) -> None:
                     columns=rr.Arrows3D.columns(origins=hp, vectors=vec), recording=rec)
 
 
+def wall_frame(normal3: np.ndarray) -> np.ndarray:
+    """Rotation whose columns are the wall's unit normal and two tangents: the first tangent
+    lies in the device plane (z x n), unless the normal is along z."""
+    n = normal3 / np.linalg.norm(normal3)
+    up = np.array([0.0, 0.0, 1.0]) if abs(n[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    t1 = np.cross(up, n)
+    t1 /= np.linalg.norm(t1)
+    return np.column_stack([n, t1, np.cross(n, t1)])
+
+
 def _environment(rec, res) -> None:
+    """Each plane of the renderer as a thin translucent slab on its inner side, 0.4 m along
+    the device plane and 6 cm across it (any normal: the slab is rotated into its frame)."""
     axes = np.asarray(res.device.task_axes)
     for i, g in enumerate(res.renderer.geometry()):
         if g.get("kind") != "plane":
             continue
-        n = np.asarray(g["normal"]) @ axes
+        n = np.asarray(g["normal"], dtype=float) @ axes
         n3 = n / np.linalg.norm(n)
-        centre = n3 * g["offset_m"]
-        # a thin slab 0.4 m wide on the wall side of the surface
-        half = np.where(np.abs(n3) > 0.5, 0.002, 0.2)
-        half[2] = 0.03 if abs(n3[2]) < 0.5 else half[2]
+        rot = wall_frame(n3)
+        q = np.zeros(4)
+        mujoco.mju_mat2Quat(q, rot.flatten())
+        centre = n3 * g["offset_m"] - n3 * 0.002
         rec.log(f"/world/environment/wall{i}",
-                rr.Boxes3D(centers=[centre - n3 * 0.002], half_sizes=[half],
+                rr.Boxes3D(centers=[centre], half_sizes=[[0.002, 0.2, 0.03]],
+                           quaternions=[rr.Quaternion(xyzw=[q[1], q[2], q[3], q[0]])],
                            colors=[[200, 80, 60, 90]], fill_mode="solid"), static=True)
+
+
+def saturated_force(res) -> np.ndarray:
+    """The handle force the saturated motor commands stand for, f = J^-T (gear u), with J at
+    the configuration the controller measured (pseudo-inverse: safe at a singularity)."""
+    tau = res.u_cmd * np.asarray(res.device.motor_gear)
+    j = res.device.jacobian_batch(res.q_meas)
+    return np.einsum("nij,nj->ni", np.linalg.pinv(np.transpose(j, (0, 2, 1))), tau)
 
 
 def write(res, path: str | Path) -> Path:
@@ -160,6 +189,7 @@ def write(res, path: str | Path) -> Path:
     _axis_series(rec, "/velocity/true", times, res.v_true, ax)
     _axis_series(rec, "/velocity/estimated", times, res.v_est, ax)
     _axis_series(rec, "/force/commanded", times, res.f_cmd, ax)
+    _axis_series(rec, "/force/saturated", times, saturated_force(res), ax)
     _axis_series(rec, "/force/applied", times, res.f_applied, ax)
     _axis_series(rec, "/force/hand", times, res.hand_force, ax)
     _axis_series(rec, "/torque/commanded", times, res.tau_cmd, joints)

@@ -41,14 +41,14 @@ cutoff_hz = 100.0
 [environment]
 type = "wall"
 normal = [0.0, -1.0]
-offset_m = -0.201
+offset_m = -0.2002
 stiffness_n_per_m = 3000.0
 [operator]
 type = "hand"
 [[operator.segments]]
 kind = "approach"
 direction = [0.0, 1.0]
-speed_m_per_s = 0.1
+speed_m_per_s = 0.2
 duration_s = 0.05
 """
 
@@ -61,3 +61,40 @@ def write(folder: Path, text: str, name: str = "s.toml") -> Path:
     p = folder / name
     p.write_text(text, encoding="utf-8")
     return p
+
+
+def read_rrd(path: Path) -> dict[str, dict[str, list]]:
+    """Every entity of the recording in `path`, read back with the Rerun SDK:
+    {entity path: {column name: values in time order}} (the `sim` column in seconds)."""
+    import rerun as rr
+
+    out: dict[str, dict[str, list]] = {}
+    for chunk in rr.chunk.RrdReader(path).store().stream():
+        cols = {k: v for k, v in chunk.to_record_batch().to_pydict().items() if "RowId" not in k}
+        if "sim" in cols:
+            cols["sim"] = [t.total_seconds() if hasattr(t, "total_seconds") else t / 1e9
+                           for t in cols["sim"]]
+        ent = out.setdefault(chunk.entity_path, {})
+        for k, v in cols.items():
+            ent.setdefault(k, []).extend(v)
+    for ent in out.values():  # chunks of one entity may come in any order
+        if "sim" in ent:
+            order = sorted(range(len(ent["sim"])), key=ent["sim"].__getitem__)
+            for k in ent:
+                ent[k] = [ent[k][i] for i in order]
+    return out
+
+
+def blueprint_views(path: Path) -> dict[str, tuple[str, str]]:
+    """{display name: (view class, space origin)} of the blueprint stored in the .rrd."""
+    import rerun as rr
+
+    reader = rr.chunk.RrdReader(path)
+    views = {}
+    for entry in reader.blueprints():
+        for chunk in reader.stream(store=entry):
+            d = chunk.to_record_batch().to_pydict()
+            if "ViewBlueprint:class_identifier" in d:
+                views[d["ViewBlueprint:display_name"][0][0]] = (
+                    d["ViewBlueprint:class_identifier"][0][0], d["ViewBlueprint:space_origin"][0][0])
+    return views

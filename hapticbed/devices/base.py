@@ -30,10 +30,14 @@ _INTEGRATORS = {
 
 
 def models_dir() -> Path:
-    """The MJCF folder: the source tree's models/, or the copy installed with the package."""
-    if MODELS_DIR.is_dir():
-        return MODELS_DIR
-    return Path(__file__).resolve().parent.parent / "models"
+    """The MJCF folder: the copy installed with the package (hapticbed/models, mapped from
+    models/ in pyproject.toml), else the source tree's models/ (an editable install). The
+    installed copy is looked for first: next to an installed package, ../../models is the
+    site-packages folder's `models`, which may belong to another distribution."""
+    installed = Path(__file__).resolve().parent.parent / "models"
+    if installed.is_dir():
+        return installed
+    return MODELS_DIR
 
 
 @dataclass(frozen=True)

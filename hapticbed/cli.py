@@ -89,7 +89,10 @@ def run(scenario_file: str, out_dir: str, sets: tuple[str, ...], spawn: bool, no
         fail(f"--out {out_dir}: cannot create the folder: {exc.strerror or exc}")
     res = loop.run(_progress(s.name))
     recording = s.record.enabled and not no_record
-    paths = output.save(res, out_dir, recording=recording)
+    try:
+        paths = output.save(res, out_dir, recording=recording)
+    except OSError as exc:
+        fail(f"--out {out_dir}: cannot write the results: {exc.strerror or exc}")
     ticks = len(res.t)
     click.echo(f"{s.name}: {ticks} servo ticks at {s.servo.rate_hz:g} Hz "
                f"({ticks / max(res.wall_time_s, 1e-9):,.0f} ticks/s)")

@@ -115,6 +115,9 @@ class Scenario(_Strict):
                 "servo.rate_hz",
                 f"expected a rate whose period is a whole number of physics steps of "
                 f"{self.physics.timestep_s:g} s, got {self.servo.rate_hz:g} Hz ({substeps:.6g} steps)")
+        if self.n_ticks < 1:
+            raise BlockError("duration_s", f"expected at least one servo period "
+                                           f"({self.servo_period_s:g} s), got {self.duration_s:g}")
         return self
 
     @property

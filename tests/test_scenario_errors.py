@@ -76,6 +76,8 @@ CASES = [
      "device.initial_handle_m", ["expected 2 items, got [0.0]"]),
     ("estimator cutoff above Nyquist", _edit(FIVEBAR, "cutoff_hz = 100.0", "cutoff_hz = 600.0"),
      "estimator.cutoff_hz", ["below the Nyquist rate 500 Hz, got 600"]),
+    ("duration shorter than a servo period", _edit(ONEDOF, "duration_s = 0.05", "duration_s = 0.0004"),
+     "duration_s", ["expected at least one servo period (0.001 s), got 0.0004"]),
     ("missing name", _edit(ONEDOF, 'name = "tiny"\n', ""), "name", ["missing required field"]),
     ("missing device", 'name = "x"\n', "device", ["missing required field"]),
     ("missing device model", 'name = "x"\n[device]\nmass_kg = 1.0\n', "device.model",

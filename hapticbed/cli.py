@@ -114,7 +114,8 @@ def run(scenario_file: str, out_dir: str, sets: tuple[str, ...], spawn: bool, no
 
 @main.command()
 @click.argument("scenario_files", nargs=-1, required=True, type=click.Path(dir_okay=False))
-@click.option("--set", "sets", multiple=True, metavar="KEY=VALUE")
+@click.option("--set", "sets", multiple=True, metavar="KEY=VALUE",
+              help="Override a field in every file, as for run (repeatable).")
 def validate(scenario_files: tuple[str, ...], sets: tuple[str, ...]) -> None:
     """Check scenario files (schema, and that their blocks build on their device)."""
     for f in scenario_files:

@@ -168,11 +168,11 @@ def _set_dotted(data: dict[str, Any], key: str, value: Any) -> None:
 def parse_override(text: str) -> tuple[str, Any]:
     """'servo.rate_hz=500' -> ('servo.rate_hz', 500); the value is read as TOML, else a string."""
     if "=" not in text:
-        raise ScenarioError(f"--set {text!r}: expected KEY=VALUE, e.g. servo.rate_hz=500")
+        raise ScenarioError(f"--set {text!r}: expected KEY=VALUE (e.g. servo.rate_hz=500), got no '='")
     key, raw = text.split("=", 1)
     key = key.strip()
     if not key:
-        raise ScenarioError(f"--set {text!r}: empty key")
+        raise ScenarioError(f"--set {text!r}: expected a dotted key before '=', got an empty key")
     try:
         value = tomllib.loads(f"v = {raw.strip()}")["v"]
     except tomllib.TOMLDecodeError:

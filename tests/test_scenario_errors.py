@@ -157,8 +157,8 @@ def test_missing_file(tmp_path):
 
 
 SET_CASES = [
-    ("no equals sign", "servo.rate_hz", None, ["--set 'servo.rate_hz': expected KEY=VALUE"]),
-    ("empty key", "=500", None, ["--set '=500': empty key"]),
+    ("no equals sign", "servo.rate_hz", None, ["--set 'servo.rate_hz': expected KEY=VALUE (e.g. servo.rate_hz=500), got no '='"]),
+    ("empty key", "=500", None, ["--set '=500': expected a dotted key before '=', got an empty key"]),
     ("unknown key", "servo.rate=500", "servo.rate",
      ["unknown key; did you mean 'rate_hz'?", "(from --set servo.rate=500)"]),
     ("unknown section", "sevro.rate_hz=500", "sevro", ["unknown key; did you mean 'servo'?"]),

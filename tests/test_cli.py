@@ -205,3 +205,11 @@ def test_bench_prints_a_ratio():
     assert result.exit_code == 0, result.output
     assert re.search(r"servo loop .* ratio \d+\.\d{3}", result.stdout)
     assert "bare mj_step" in result.stdout
+
+
+def test_no_record_writes_only_the_json(tmp_path):
+    path = write(tmp_path, ONEDOF)
+    out = tmp_path / "out"
+    result = RUNNER.invoke(main, ["run", str(path), "--out", str(out), "--no-record"])
+    assert result.exit_code == 0, result.output
+    assert sorted(p.name for p in out.iterdir()) == ["tiny.json"]

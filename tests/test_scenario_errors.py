@@ -223,3 +223,14 @@ def test_real_process_prints_no_traceback(tmp_path):
         f"error: {path}: device.initial_handle_m: expected a reachable point (0 < |P| < 0.4 m), "
         "got (0.000, 0.500) m"]
     assert proc.stdout == "" and not out.exists()
+
+
+def test_empty_and_binary_files(tmp_path):
+    out = tmp_path / "out"
+    empty = write(tmp_path, "", "empty.toml")
+    result = RUNNER.invoke(main, ["run", str(empty), "--out", str(out)])
+    _check_rejected(result, empty, "name", ["missing required field (and 1 more problem)"], out)
+    binary = tmp_path / "binary.toml"
+    binary.write_bytes(b"name = \"\xff\xfe\"\n")
+    result = RUNNER.invoke(main, ["run", str(binary), "--out", str(out)])
+    _check_rejected(result, binary, "", ["cannot read", "utf-8"], out)

@@ -102,11 +102,14 @@ def _bodies(rec, res, times_hz: float) -> None:
         return
     pos = np.zeros((idx.size, m.nbody, 3))
     quat = np.zeros((idx.size, m.nbody, 4))
+    hp = np.zeros((idx.size, 3))  # handle position, for the force arrow
+    site = res.device.handle_site
     for j, i in enumerate(idx):
         d.qpos[:] = res.qpos[i]
         mujoco.mj_kinematics(m, d)
         pos[j] = d.xpos
         quat[j] = d.xquat[:, [1, 2, 3, 0]]  # MuJoCo wxyz -> Rerun xyzw
+        hp[j] = d.site_xpos[site]
     times = rr.TimeColumn("sim", duration=res.t[idx])
     for i, shape in enumerate(_geoms(m, 0)):  # the fixed base/rail, in world coordinates
         rec.log(f"/world/bodies/world/geom{i}", shape, static=True)
@@ -119,12 +122,6 @@ def _bodies(rec, res, times_hz: float) -> None:
         for i, shape in enumerate(_geoms(m, b)):
             rec.log(f"{path}/geom{i}", shape, static=True)
     # handle force arrow (applied by the device, truth), in world coordinates
-    site = res.device.handle_site
-    hp = np.zeros((idx.size, 3))
-    for j, i in enumerate(idx):
-        d.qpos[:] = res.qpos[i]
-        mujoco.mj_kinematics(m, d)
-        hp[j] = d.site_xpos[site]
     f = res.f_applied[idx]
     axes = np.asarray(res.device.task_axes)
     vec = (f @ axes) * FORCE_SCALE_M_PER_N

@@ -105,7 +105,9 @@ def run(scenario_file: str, out_dir: str, sets: tuple[str, ...], spawn: bool, no
         import shutil
         import subprocess
 
-        viewer = shutil.which("rerun")
+        # the viewer ships with rerun-sdk as a script next to this Python (an un-activated venv)
+        beside = Path(sys.executable).parent / "rerun"
+        viewer = shutil.which("rerun") or (str(beside) if beside.exists() else None)
         if viewer is None:
             click.echo("--spawn: the 'rerun' viewer is not on PATH", err=True)
         else:

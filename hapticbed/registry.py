@@ -100,7 +100,7 @@ class Registry:
         cls = self.get(data[self.key])
         try:
             if strict:
-                return cls.model_validate_json(json.dumps(data, default=_json_default), strict=True)
+                return cls.model_validate_json(json.dumps(data, default=json_default), strict=True)
             return cls.model_validate(data)
         except ValidationError as exc:
             err = exc.errors()[0]
@@ -108,7 +108,7 @@ class Registry:
             raise BlockError(".".join([self.section, *loc]) if loc else self.section, message) from None
 
 
-def _json_default(v: Any) -> Any:
+def json_default(v: Any) -> Any:
     """numpy scalars become Python numbers; anything else (a TOML date) its text, which
     the schema then rejects with the field's expected type."""
     return v.item() if hasattr(v, "item") else str(v)

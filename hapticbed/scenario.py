@@ -26,7 +26,7 @@ from pydantic import (
 )
 
 import hapticbed.blocks  # noqa: F401  (registers the built-in blocks)
-from hapticbed.registry import BLOCKS, Block, BlockError, _json_default, locate
+from hapticbed.registry import BLOCKS, Block, BlockError, json_default, locate
 
 
 class ScenarioError(Exception):
@@ -140,9 +140,14 @@ class Scenario(_Strict):
     def with_(self, **overrides: Any) -> Scenario:
         """A copy with dotted-key overrides: ``s.with_(**{"servo.rate_hz": 500})``."""
         data = self.to_dict()
+        source = f"<{self.name} with overrides>"
         for key, value in overrides.items():
-            _set_dotted(data, key.replace("__", "."), value)
-        return _validate(data, f"<{self.name} with overrides>")
+            try:
+                _set_dotted(data, key.replace("__", "."), value)
+            except _NotATable as exc:
+                raise ScenarioError(f"{source}: {exc.loc}: expected a table to set {key!r} in, "
+                                    f"got {exc.value!r}") from None
+        return _validate(data, source)
 
 
 # ------------------------------------------------------------------------------- loading
@@ -208,7 +213,7 @@ def _validate(data: dict[str, Any], source: str, sets: dict[str, str] | None = N
     if bad:
         raise error(bad[0], f"expected a finite number, got {bad[1]}")
     try:
-        text = json.dumps(data, default=_json_default)
+        text = json.dumps(data, default=json_default)
         return Scenario.model_validate_json(text, strict=True, context={"strict": True})
     except BlockError as exc:
         raise error(exc.loc, exc.message) from None

@@ -234,3 +234,12 @@ def test_empty_and_binary_files(tmp_path):
     binary.write_bytes(b"name = \"\xff\xfe\"\n")
     result = RUNNER.invoke(main, ["run", str(binary), "--out", str(out)])
     _check_rejected(result, binary, "", ["cannot read", "utf-8"], out)
+
+
+def test_with_overrides_errors(tmp_path):
+    s = scn.load(write(tmp_path, ONEDOF))
+    with pytest.raises(scn.ScenarioError, match=r"^<tiny with overrides>: name: expected a table"):
+        s.with_(**{"name.x": 1})
+    with pytest.raises(scn.ScenarioError, match=r"^<tiny with overrides>: servo.rate_hz: expected a number > 0"):
+        s.with_(**{"servo.rate_hz": 0})
+    assert s.with_(servo__rate_hz=500).servo.rate_hz == 500.0

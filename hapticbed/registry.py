@@ -80,7 +80,7 @@ class Registry:
 
     def get(self, name: str) -> type[Block]:
         self._load_plugins()
-        if name not in self._items:
+        if not isinstance(name, str) or name not in self._items:
             raise BlockError(f"{self.section}.{self.key}",
                              f"expected one of {', '.join(self.names())}, got {name!r}")
         return self._items[name]

@@ -62,6 +62,8 @@ CASES = [
      "name", ["expected a string matching", "got 'a b/c'"]),
     ("unknown environment type", _edit(ONEDOF, 'type = "wall"', 'type = "wal"'),
      "environment.type", ["expected one of", "got 'wal'"]),
+    ("block type not a string", _edit(ONEDOF, 'type = "wall"', 'type = ["wall"]'),
+     "environment.type", ["expected one of none, wall", "got ['wall']"]),
     ("unknown device model", _edit(ONEDOF, 'model = "onedof"', 'model = "sixbar"'),
      "device.model", ["expected one of", "got 'sixbar'"]),
     ("servo period not whole physics steps", _append(ONEDOF, "[servo]\nrate_hz = 3000.0\n"),

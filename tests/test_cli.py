@@ -213,3 +213,17 @@ def test_no_record_writes_only_the_json(tmp_path):
     result = RUNNER.invoke(main, ["run", str(path), "--out", str(out), "--no-record"])
     assert result.exit_code == 0, result.output
     assert sorted(p.name for p in out.iterdir()) == ["tiny.json"]
+
+
+@pytest.mark.parametrize("normal", [(0.0, -1.0, 0.0), (-1.0, 0.0, 0.0), (0.6, 0.8, 0.0), (0.0, 0.0, 1.0),
+                                    (0.3, -0.2, 0.9)])
+def test_wall_slab_frame(normal):
+    """The 3D wall slab is rotated so that its thin side lies along the wall normal, for any
+    normal (a proper rotation: orthonormal, det +1), its long side in the device plane."""
+    n = np.asarray(normal) / np.linalg.norm(normal)
+    rot = record.wall_frame(n)
+    np.testing.assert_allclose(rot.T @ rot, np.eye(3), atol=1e-12)
+    assert np.linalg.det(rot) == pytest.approx(1.0)
+    np.testing.assert_allclose(rot[:, 0], n, atol=1e-12)
+    if abs(n[2]) < 0.9:
+        assert rot[2, 1] == pytest.approx(0.0, abs=1e-12)  # first tangent in the xy plane

@@ -34,7 +34,11 @@ class MotorOnly(Allocator):
         self.limit = list(device.motor_limit)
 
     def allocate(self, tau: Sequence[float]) -> list[float]:
-        return [min(lim, max(-lim, t * ig)) for t, ig, lim in zip(tau, self.inv_gear, self.limit)]
+        out = []
+        for t, ig, lim in zip(tau, self.inv_gear, self.limit):
+            u = t * ig
+            out.append(lim if u > lim else (-lim if u < -lim else u))
+        return out
 
 
 @allocators.register

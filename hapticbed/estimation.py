@@ -69,6 +69,8 @@ class FilteredDifference(Estimator):
         self.z = [[0.0] * (len(self.b) - 1) for _ in y0]
 
     def update(self, y: Sequence[float]) -> list[float]:
+        if len(self.taps) == 2:
+            return self._update_biquad(y)
         b0, inv_t, taps = self.b[0], self.inv_t, self.taps
         last = len(taps) - 1
         out = []
@@ -80,6 +82,20 @@ class FilteredDifference(Estimator):
                 z[i] = bi * w + z[i + 1] - ai * o
             bi, ai = taps[last]
             z[last] = bi * w - ai * o
+            out.append(o)
+        self.prev = y
+        return out
+
+    def _update_biquad(self, y: Sequence[float]) -> list[float]:
+        """The same recursion unrolled for order 2 (the usual case; ~2x faster)."""
+        b0, inv_t = self.b[0], self.inv_t
+        (b1, a1), (b2, a2) = self.taps
+        out = []
+        for yi, pi, z in zip(y, self.prev, self.z):
+            w = (yi - pi) * inv_t
+            o = b0 * w + z[0]
+            z[0] = b1 * w + z[1] - a1 * o
+            z[1] = b2 * w - a2 * o
             out.append(o)
         self.prev = y
         return out

@@ -30,6 +30,9 @@ class Encoders:
     def __init__(self, device, cfg, n_ticks: int, rng: np.random.Generator) -> None:
         self.adr = list(device.qpos_adr)
         self.res = resolution(device, cfg)
+        self.quantized = any(r > 0 for r in self.res)
+        if self.quantized and not all(r > 0 for r in self.res):
+            raise ValueError("either every sensed coordinate is quantized or none is")
         self.inv = [1.0 / r if r > 0 else 0.0 for r in self.res]
         self.noise = (rng.normal(0.0, cfg.noise_std, size=(n_ticks + 1, len(self.adr))).tolist()
                       if cfg.noise_std > 0 else None)
@@ -40,5 +43,7 @@ class Encoders:
             q = [qpos[a] + e for a, e in zip(self.adr, self.noise[k])]
         else:
             q = [qpos[a] for a in self.adr]
+        if not self.quantized:
+            return q
         floor = math.floor
-        return [r * floor(a * i + 0.5) if r else a for a, r, i in zip(q, self.res, self.inv)]
+        return [r * floor(a * i + 0.5) for a, r, i in zip(q, self.res, self.inv)]

@@ -37,6 +37,10 @@ class FiveBarParams(Block):
     joint_damping_n_m_s_per_rad: Annotated[float, Field(ge=0)] | None = None
     joint_coulomb_n_m: Annotated[float, Field(ge=0)] | None = None
     closure_solref_s: Annotated[float, Field(gt=0, le=0.1)] = 0.0005
+    # Impedance of the closure constraint (MuJoCo solimp d0, d_width, width_m); MuJoCo's
+    # default is (0.9, 0.95, 0.001). tests/test_closure.py shows what the default costs.
+    closure_solimp: tuple[Annotated[float, Field(gt=0, lt=1)], Annotated[float, Field(gt=0, lt=1)],
+                          Annotated[float, Field(gt=0)]] = (0.99, 0.999, 0.001)
 
     def build(self, physics) -> FiveBar:
         return FiveBar(self, physics)
@@ -72,26 +76,70 @@ class FiveBar(Device):
                 j.damping = [c.joint_damping_n_m_s_per_rad, 0.0, 0.0]  # linear term only
             if c.joint_coulomb_n_m is not None:
                 j.frictionloss = c.joint_coulomb_n_m
-        spec.equality("closure").solref = [c.closure_solref_s, 1.0]
+        eq = spec.equality("closure")
+        eq.solref = [c.closure_solref_s, 1.0]
+        eq.solimp[0:3] = list(c.closure_solimp)
         self.add_payload(spec, "payload", c.payload_kg)
 
     def set_initial_state(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
         q1, q2 = inverse_kinematics(*self.cfg.initial_handle_m)
-        j = m.joint
-        d.qpos[m.jnt_qposadr[j("q1").id]] = q1
-        d.qpos[m.jnt_qposadr[j("q2").id]] = q2
-        d.qpos[m.jnt_qposadr[j("q3").id]] = q2 - q1
-        d.qpos[m.jnt_qposadr[j("q4").id]] = q1 - q2
+        qd1 = qd2 = 0.0
         v = self.cfg.initial_velocity_m_per_s
         if any(v):
             (a, b), (c, e) = self.jacobian((q1, q2))
             det = a * e - b * c
             qd1 = (e * v[0] - b * v[1]) / det
             qd2 = (-c * v[0] + a * v[1]) / det
-            d.qvel[m.jnt_dofadr[j("q1").id]] = qd1
-            d.qvel[m.jnt_dofadr[j("q2").id]] = qd2
-            d.qvel[m.jnt_dofadr[j("q3").id]] = qd2 - qd1
-            d.qvel[m.jnt_dofadr[j("q4").id]] = qd1 - qd2
+        self.set_configuration(m, d, q1, q2, qd1, qd2)
+
+    def set_configuration(self, m: mujoco.MjModel, d: mujoco.MjData, q1: float, q2: float,
+                          qd1: float = 0.0, qd2: float = 0.0) -> None:
+        """Active joint angles (and rates) with the passive joints on the closed loop:
+        q3 = q2 - q1, q4 = q1 - q2 (rhombus)."""
+        j = m.joint
+        for name, q, qd in (("q1", q1, qd1), ("q2", q2, qd2), ("q3", q2 - q1, qd2 - qd1),
+                            ("q4", q1 - q2, qd1 - qd2)):
+            d.qpos[m.jnt_qposadr[j(name).id]] = q
+            d.qvel[m.jnt_dofadr[j(name).id]] = qd
+
+    # -- kinematics from MuJoCo (the reference the analytic formulas are tested against) ----
+    def closure_jacobian(self, m: mujoco.MjModel, d: mujoco.MjData) -> np.ndarray:
+        """(3, nv) Jacobian of the closure constraint's rows in efc_J (after mj_forward).
+
+        MuJoCo 4 stores efc_J flat: dense (nefc x nv, row-major) or, when the model uses the
+        sparse Jacobian, CSR (efc_J_rownnz/rowadr/colind); both are handled."""
+        eq_id = m.equality("closure").id
+        rows = [i for i in range(d.nefc)
+                if d.efc_type[i] == mujoco.mjtConstraint.mjCNSTR_EQUALITY and d.efc_id[i] == eq_id]
+        if len(rows) != 3:
+            raise RuntimeError(f"closure constraint has {len(rows)} rows in efc_J, expected 3")
+        if mujoco.mj_isSparse(m):
+            dense = np.zeros((d.nefc, m.nv))
+            mujoco.mju_sparse2dense(dense, d.efc_J, d.efc_J_rownnz[:d.nefc],
+                                    d.efc_J_rowadr[:d.nefc], d.efc_J_colind)
+        else:
+            dense = np.asarray(d.efc_J[:d.nefc * m.nv]).reshape(d.nefc, m.nv)
+        return dense[rows].copy()
+
+    def passive_velocity_map(self, m: mujoco.MjModel, d: mujoco.MjData) -> np.ndarray:
+        """G (nv x 2): full joint velocity = G (q1', q2'), from the closure constraint J_c q' = 0
+        solved for the passive joints (least squares: the planar loop's z row is zero)."""
+        jc = self.closure_jacobian(m, d)
+        act = [int(m.jnt_dofadr[m.joint(j).id]) for j in self.sensed_joints]
+        pas = [i for i in range(m.nv) if i not in act]
+        g = np.zeros((m.nv, len(act)))
+        g[act, range(len(act))] = 1.0
+        if pas:
+            g[pas] = -np.linalg.lstsq(jc[:, pas], jc[:, act], rcond=None)[0]
+        return g
+
+    def mujoco_kinematics(self, m: mujoco.MjModel, d: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """Handle task position (site_xpos) and task Jacobian d x / d (q1, q2) from MuJoCo:
+        mj_jacSite reduced through the closed chain, J = J_site G (after mj_forward)."""
+        jacp = np.zeros((3, m.nv))
+        mujoco.mj_jacSite(m, d, jacp, None, self.handle_site)
+        axes = np.asarray(self.task_axes)
+        return axes @ d.site_xpos[self.handle_site], axes @ jacp @ self.passive_velocity_map(m, d)
 
     def fk(self, q: Sequence[float]) -> list[float]:
         q1, q2 = q[0], q[1]

@@ -30,7 +30,12 @@
     <!-- Joint friction at the link side: viscous 0.005 N m s/rad, Coulomb 0.02 N m (guess; Kwon
          & Song give no friction data; magnitudes typical of ball-bearing joints and pulley
          belts). Active joints add their drive-train friction below. -->
-    <joint type="hinge" axis="0 0 1" damping="0.002" frictionloss="0.005"/>
+    <!-- Mechanical stops (joint ranges below, the spread tendon): a 1 ms critically damped
+         limit (guess: a stiff stop with a thin bumper). MuJoCo's default 20 ms let saturated
+         motors drive the joints 23 deg through their stops and the spread past the 180 deg
+         singularity (tests/test_closure.py). A stop hit at joint speed w overshoots by about
+         w tau / e (critically damped, time constant tau): ~1 deg at 50 rad/s. -->
+    <joint type="hinge" axis="0 0 1" damping="0.002" frictionloss="0.005" solreflimit="0.001 1"/>
     <!-- Friction rows tightened to twice the timestep (the minimum MuJoCo resolves) and a
          near-rigid impedance: with the default solreffriction the friction row is not
          passive under motor torque (../shared/notes/measured-facts.md). -->
@@ -47,11 +52,16 @@
   </default>
 
   <!-- Loop closure. The default solref (0.02 1) lets the handle closure open ~0.5 mm under fast
-       motion (measured-facts.md); a 0.5 ms time constant with a near-rigid impedance keeps it
-       below 1 um. tests/test_fivebar.py checks < 0.01 mm during hard wall impacts. -->
+       motion (measured-facts.md). The gap a soft MuJoCo constraint leaves under a constraint
+       force scales with (1 - d) tau^2 (impedance d, time constant tau); at the speeds saturated
+       motors reach (> 10 m/s at the handle, 25 rad/s at the joints: centripetal loads on the
+       closure) tests/test_closure.py measured 0.079 mm with solref 0.0005 / solimp 0.99 0.999,
+       0.066 mm with 0.0002 / 0.99 0.999, 0.027 mm with 0.0005 / 0.9999 0.9999 and 0.0016 mm with
+       both tightened, the values used here. tau = 0.2 ms is twice the 0.1 ms timestep, the
+       smallest MuJoCo resolves (it clamps solref[0] to 2 timesteps for a larger timestep). -->
   <equality>
     <connect name="closure" body1="link3" body2="link4" anchor="0.2 0 0"
-             solref="0.0005 1" solimp="0.99 0.999 0.001"/>
+             solref="0.0002 1" solimp="0.9999 0.9999 0.001"/>
   </equality>
 
   <worldbody>
@@ -90,7 +100,7 @@
        A fixed tendon q2 - q1 with a range is the mechanical stop that keeps it away from both:
        30..165 deg. -->
   <tendon>
-    <fixed name="spread" range="0.5236 2.8798">
+    <fixed name="spread" range="0.5236 2.8798" solreflimit="0.001 1">
       <joint joint="q2" coef="1"/>
       <joint joint="q1" coef="-1"/>
     </fixed>

@@ -114,7 +114,8 @@ def test_paper_workspace_reachable_within_joint_and_spread_ranges(device):
         assert lo_s < q2 - q1 < hi_s, f"({x:.3f}, {y:.3f}) m needs spread {math.degrees(q2 - q1):.1f} deg"
         dev.set_configuration(m, d, q1, q2)
         mujoco.mj_forward(m, d)
-        limits = [t for t in d.efc_type[:d.nefc] if t in (mujoco.mjtConstraint.mjCNSTR_LIMIT_JOINT,
-                                                          mujoco.mjtConstraint.mjCNSTR_LIMIT_TENDON)]
+        # (int(): a numpy int is not `in` a tuple of MuJoCo enums)
+        limits = [t for t in d.efc_type[:d.nefc] if int(t) in (int(mujoco.mjtConstraint.mjCNSTR_LIMIT_JOINT),
+                                                               int(mujoco.mjtConstraint.mjCNSTR_LIMIT_TENDON))]
         assert not limits, f"a limit is active at ({x:.3f}, {y:.3f}) m"
         assert np.allclose(dev.handle_task_position(), (x, y), atol=1e-6)

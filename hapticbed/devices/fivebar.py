@@ -36,11 +36,11 @@ class FiveBarParams(Block):
     motor_torque_limit_n_m: Annotated[float, Field(gt=0)] = 4.44
     joint_damping_n_m_s_per_rad: Annotated[float, Field(ge=0)] | None = None
     joint_coulomb_n_m: Annotated[float, Field(ge=0)] | None = None
-    closure_solref_s: Annotated[float, Field(gt=0, le=0.1)] = 0.0005
+    closure_solref_s: Annotated[float, Field(gt=0, le=0.1)] = 0.0002
     # Impedance of the closure constraint (MuJoCo solimp d0, d_width, width_m); MuJoCo's
-    # default is (0.9, 0.95, 0.001). tests/test_closure.py shows what the default costs.
+    # default is (0.9, 0.95, 0.001). fivebar.xml says why these; tests/test_closure.py checks.
     closure_solimp: tuple[Annotated[float, Field(gt=0, lt=1)], Annotated[float, Field(gt=0, lt=1)],
-                          Annotated[float, Field(gt=0)]] = (0.99, 0.999, 0.001)
+                          Annotated[float, Field(gt=0)]] = (0.9999, 0.9999, 0.001)
 
     def build(self, physics) -> FiveBar:
         return FiveBar(self, physics)

@@ -76,7 +76,11 @@ class Device:
             return
         site = spec.site("handle")
         parent = site.parent
-        body = parent.add_body(name=name, pos=site.pos)
+        body = parent.add_body(name=name, pos=list(site.pos))
+        # The centre of mass at the body origin: MjSpec leaves ipos unset ([nan, 0, 0]) and the
+        # compiler then puts it at `pos` again, 0.2 m beyond the handle on the five-bar.
+        body.ipos = [0.0, 0.0, 0.0]
+        body.iquat = [1.0, 0.0, 0.0, 0.0]
         body.mass = mass_kg
         body.inertia = [1e-7, 1e-7, 1e-7]
         body.explicitinertial = True

@@ -8,7 +8,8 @@
 <mujoco model="onedof">
   <compiler angle="radian" autolimits="true"/>
   <!-- 0.1 ms physics step; contacts unused (the wall is virtual). Gravity along -z, orthogonal
-       to the slide, so it does no work on the device. -->
+       to the slide, does no work on the device; hapticbed sets it from device.gravity ("off":
+       zero, "along_slide": 9.81 m/s^2 along -x, a mass falling along the slide). -->
   <option timestep="0.0001" integrator="implicitfast" gravity="0 0 -9.81">
     <flag contact="disable"/>
   </option>

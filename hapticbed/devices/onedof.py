@@ -12,6 +12,8 @@ from pydantic import Field
 from hapticbed.devices.base import Device
 from hapticbed.registry import Block, devices
 
+GRAVITY_M_PER_S2 = 9.81  # standard gravity, as in the five-bar's vertical option
+
 
 @devices.register
 class OneDofParams(Block):
@@ -26,6 +28,9 @@ class OneDofParams(Block):
     initial_position_m: float = 0.0
     initial_velocity_m_per_s: float = 0.0
     payload_kg: Annotated[float, Field(ge=0)] = 0.0
+    # "along_slide": g = 9.81 m/s^2 along -x, so the mass falls freely along the slide (a
+    # falling-mass drop onto a wall below); "off": no gravity on the slide.
+    gravity: Literal["off", "along_slide"] = "off"
 
     def build(self, physics) -> OneDof:
         return OneDof(self, physics)
@@ -42,6 +47,7 @@ class OneDof(Device):
 
     def customize(self, spec: mujoco.MjSpec) -> None:
         c = self.cfg
+        spec.option.gravity = [-GRAVITY_M_PER_S2, 0.0, 0.0] if c.gravity == "along_slide" else [0.0, 0.0, 0.0]
         body = spec.body("slider")
         body.mass = c.mass_kg
         j = spec.joint("x")

@@ -125,3 +125,25 @@ def test_koul_falling_mass_energy_at_contact():
     v_c = res.v_true[k]
     assert abs(v_c[0]) < 1e-3 * abs(v_c[1])
     assert abs(v_c[1]) == pytest.approx(v_pred, rel=2e-3)
+
+
+def test_koul_falling_mass_energy_balance_with_joint_friction():
+    """The shipped scenario as is (joint viscous b and Coulomb c friction on): the kinetic
+    energy at contact falls short of the potential energy lost by what the joints dissipated,
+    W = sum_j integral (b_j q'_j^2 + c_j |q'_j|) dt (the friction rows slide at their limit:
+    the joints never stop during the fall), trapezoidal at the servo rate. Tolerance: the same
+    0.2 % of the potential energy lost as without friction."""
+    s = load("koul_falling_mass_stable")
+    loop = Loop(s)
+    m = loop.model
+    m.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_ENERGY
+    res = loop.run()
+    k = int(round(res.metrics["contact_time_s"] / s.servo_period_s))
+    pe0, _ = _energy(m, res.qpos[0], res.qvel[0])
+    pe1, ke1 = _energy(m, res.qpos[k], res.qvel[k])
+    qd = res.qvel[:k + 1]
+    p = qd**2 @ m.dof_damping + np.abs(qd) @ m.dof_frictionloss
+    dissipated = float(np.sum(0.5 * (p[1:] + p[:-1])) * s.servo_period_s)
+    lost = pe0 - pe1
+    assert dissipated > 0.05 * lost  # friction matters here (~14 %)
+    assert abs(lost - ke1 - dissipated) < 2e-3 * lost

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from hapticbed import actuation, devices, rendering, sensing
+from hapticbed import actuation, devices, ftsensor, rendering, sensing
 from hapticbed.rendering.base import LoopContext
 
 
@@ -120,6 +120,8 @@ class Loop:
         self.device = devices.build(s)
         self.operator = s.operator.build()
         self.operator.prepare(self.device)
+        self.ft = ftsensor.ForceSensor(s.force_sensor)
+        self.ft.prepare(self.device)  # the handle F/T sensor, added before compiling
         self.model, self.data = self.device.compile()
         self.period = s.servo_period_s
         self.n_ticks = s.n_ticks
@@ -131,6 +133,7 @@ class Loop:
         self.renderer = s.passivity.build(renderer if renderer is not None else s.environment.build())
         self.allocator = s.actuation.build(self.device)
         self.probes = self.ctx.probes
+        self.ft.reset(self.ctx, s.seed)
         self.renderer.reset(self.ctx)
         self.allocator.reset(self.ctx)
         self.operator.reset(self.ctx)
@@ -145,7 +148,7 @@ class Loop:
         nj, nt, nm = len(dev.sensed_joints), dev.n_task, len(dev.motor_ids)
         if dev.motor_ids != list(range(nm)):
             raise RuntimeError("motors must be the first actuators of the model")
-        chan_blocks = [b for b in (self.renderer, self.allocator) if getattr(b, "channels", ())]
+        chan_blocks = [b for b in (self.renderer, self.allocator, self.ft) if getattr(b, "channels", ())]
         channels = [c for b in chan_blocks for c in b.channels]
         if len(set(channels)) != len(channels):
             raise RuntimeError(f"two blocks record the same channel name: {channels}")
@@ -153,6 +156,7 @@ class Loop:
         width = nj + nt + nt + nt + nj + nm + nm
 
         read, est = self.sensor.read, self.estimator.update
+        ft_read, tick = self.ft.read, self.ctx.tick
         kin, jt = dev.kinematics, dev.joint_torque
         force, allocate = self.renderer.force, self.allocator.allocate
         delay = actuation.DelayLine(s.servo.delay_ticks, nm).push
@@ -177,6 +181,7 @@ class Loop:
             q = read(qp, k)
             qd = est(q)
             x, v, jm = kin(q, qd)
+            tick[:] = q, qd, jm, ft_read(k)  # what the controller knows, for any block
             f = force(t, x, v)
             tau = jt(jm, f)
             u = allocate(tau)
@@ -226,6 +231,9 @@ class Loop:
         from hapticbed import metrics  # late: metrics imports Result for typing only
 
         res.metrics = metrics.compute(res)
+        for b in (self.renderer, self.allocator):  # block-specific metrics (e.g. brake power)
+            if hasattr(b, "metrics"):
+                res.metrics.update(b.metrics())
         return res
 
 

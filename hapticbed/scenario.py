@@ -24,6 +24,7 @@ from pydantic import (
 )
 
 import hapticbed.blocks  # noqa: F401  (registers the built-in blocks)
+from hapticbed.ftsensor import ForceSensorParams
 from hapticbed.registry import BLOCKS, Block, BlockError, describe
 
 
@@ -90,6 +91,7 @@ class Scenario(_Strict):
     physics: Physics = Physics()
     servo: Servo = Servo()
     sensing: Sensing = Sensing()
+    force_sensor: ForceSensorParams = ForceSensorParams()
     estimator: SerializeAsAny[Block] = {"type": "difference"}  # type: ignore[assignment]
     environment: SerializeAsAny[Block] = {"type": "none"}  # type: ignore[assignment]
     passivity: SerializeAsAny[Block] = {"type": "none"}  # type: ignore[assignment]

@@ -25,7 +25,10 @@ from hapticbed.registry import Block, renderers
 class LoopContext:
     """What the loop offers a block at reset: the device (its compiled `model` and `data`),
     the servo period, the tick count, the scenario, and `probes`, a list a block may append
-    `probe(m, d)` callables to, run after every physics step."""
+    `probe(m, d)` callables to, run after every physics step, and `tick`, refreshed by the
+    loop every tick before the renderer runs: [q, q' estimate, J, F/T force at the handle]
+    (what the controller knows; hapticbed.ftsensor). Blocks may also share objects through
+    attributes they set at reset (e.g. `brake_force`, see hapticbed.allocation)."""
 
     def __init__(self, device, period_s: float, n_ticks: int, scenario) -> None:
         self.device = device
@@ -33,6 +36,7 @@ class LoopContext:
         self.n_ticks = n_ticks
         self.scenario = scenario
         self.probes: list = []
+        self.tick: list = [None, None, None, None]
 
 
 class Renderer:

@@ -1,0 +1,164 @@
+"""Magnetic-particle brake on each active joint (Kwon & Song 2006, Sec. 2.2: Ogura OPB-40N).
+
+Physics. The brake sits on the motor axis and reaches the joint through the 5:1 pulleys, so a
+brake-shaft torque T_b appears at the joint as r T_b (r = 5). Its torque follows the command
+through an optional hysteresis (a play operator of width h: the output moves only when the
+command leaves the band y +- h/2) and a first-order lag with the 50 ms time constant,
+    T_b' = (y - T_b) / tau_b,
+integrated exactly on every physics step. Even with no current it drags (0.8 N m at the shaft).
+
+Model: run-time `m.dof_frictionloss`. The brake torque is a Coulomb friction, so it is written
+into the joint's friction limit on top of the joint's own Coulomb friction:
+    frictionloss_j = c_j + r (T_drag + T_b),
+and MuJoCo's friction row does the rest: a slipping joint sees exactly the limit opposing its
+motion, a joint at rest is held while the net applied torque stays below the limit, and the
+brake never adds energy. Why this and not a torque actuator: a torque source with
+tau = -T sign(q') chatters at q' = 0 and, with the 1 kHz sampled velocity sign, pushes *with*
+the motion for part of every reversal (active); a friction constraint is solved implicitly on
+each step by MuJoCo, so the hold and the stop are exact.
+
+Passivity. MuJoCo's friction row is passive only when it is (almost) a hard constraint: with
+the default solreffriction it drives the acceleration towards -b q' and pushes with the motion
+when the motor decelerates the joint harder (measured-facts.md: positive work on 39 % of the
+steps of a random-torque test). The active joints of models/fivebar.xml use
+solreffriction = 2 timesteps, solimpfriction = 0.9999: then the row's force opposes the
+velocity the step ends with. Every physics step a probe measures the brake's power
+    P = (share of the row that is the brake) x f_row x q'_after
+(f_row: the row's generalized force, q'_after: the velocity it acted on, i.e. the joint's
+displacement over the step / dt) and records its maximum and the brake's cumulative work; the
+run's metrics carry `brake_power_max_w` and `brake_energy_j` (<= 0: dissipated).
+`frictionloss` is a model field shared by every MjData of the model: one brake state per model.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+from pydantic import Field
+
+from hapticbed.registry import Block, ConfigError
+
+
+class BrakeParams(Block):
+    """Particle-brake constants (values at the brake shaft). Defaults: Ogura OPB-40N as
+    decoded in ../shared/seeds/README.md (40 N m max is a guess between 4 and 40; 0.8 N m
+    no-load drag; 50 ms time constant), 5:1 pulleys to the joint."""
+
+    type: str = "particle"
+    max_torque_n_m: float = Field(40.0, gt=0)
+    drag_n_m: float = Field(0.8, ge=0)
+    time_constant_s: float = Field(0.05, ge=0)
+    hysteresis_n_m: float = Field(0.0, ge=0)
+    ratio: float = Field(5.0, gt=0)
+
+
+class ParticleBrakes:
+    """One brake per active joint. `command(j, torque_at_joint)` once per tick (the allocator);
+    the probe integrates the lag, writes `dof_frictionloss` and measures the power per step."""
+
+    def __init__(self, cfg: BrakeParams) -> None:
+        self.cfg = cfg
+
+    def reset(self, ctx) -> None:
+        dev, m = ctx.device, ctx.device.model
+        self.model = m
+        self.dof = list(dev.dof_adr)
+        n = len(self.dof)
+        for a in self.dof:
+            jid = int(m.dof_jntid[a])
+            if m.jnt_type[jid] != mujoco.mjtJoint.mjJNT_HINGE:
+                raise ConfigError("actuation.brake: expected hinge joints for the brakes")
+        self.base = [float(m.dof_frictionloss[a]) for a in self.dof]
+        c = self.cfg
+        r = c.ratio
+        self.max_joint = r * c.max_torque_n_m
+        self.drag_joint = r * c.drag_n_m
+        self.half_band = 0.5 * r * c.hysteresis_n_m
+        dt = float(m.opt.timestep)
+        self.dt = dt
+        self.decay = math.exp(-dt / c.time_constant_s) if c.time_constant_s > 0 else 0.0
+        self.cmd = [0.0] * n  # commanded brake torque at the joint (>= 0)
+        self.play = [0.0] * n  # hysteresis output
+        self.torque = [0.0] * n  # actual brake torque at the joint (excluding drag)
+        self.power_max = -math.inf
+        self.energy = 0.0
+        self.positive_steps = 0
+        self.steps = 0
+        for j, a in enumerate(self.dof):
+            m.dof_frictionloss[a] = self.base[j] + self.drag_joint
+        self.prev_q = [float(ctx.device.data.qpos[a]) for a in dev.qpos_adr]
+        self.qpos_adr = list(dev.qpos_adr)
+        # friction rows of these dofs: found per step from efc_type / efc_id (they can move)
+        self.row_type = int(mujoco.mjtConstraint.mjCNSTR_FRICTION_DOF)
+        ctx.probes.append(self.probe)
+
+    def command(self, j: int, torque_at_joint: float) -> None:
+        """Requested brake torque on joint j, N m at the joint (clipped to [0, max])."""
+        t = torque_at_joint
+        self.cmd[j] = self.max_joint if t > self.max_joint else (t if t > 0.0 else 0.0)
+
+    def estimate(self, j: int) -> float:
+        """The controller's knowledge of brake j's current torque at the joint (drag included)."""
+        return self.torque[j] + self.drag_joint
+
+    def probe(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
+        """After every physics step: measure the step's brake power, then advance the brake."""
+        # 1. the power of the friction row that acted during the step just taken
+        nf = d.nf
+        if nf:
+            ne = d.ne
+            rows_t = d.efc_type[ne:ne + nf]
+            rows_id = d.efc_id[ne:ne + nf]
+            force = d.efc_force
+        qpos = d.qpos
+        inv_dt = 1.0 / self.dt
+        for j, a in enumerate(self.dof):
+            q = float(qpos[self.qpos_adr[j]])
+            dq = q - self.prev_q[j]
+            self.prev_q[j] = q
+            if not nf:
+                continue
+            f = 0.0
+            for i in range(nf):
+                if rows_t[i] == self.row_type and rows_id[i] == a:
+                    f = float(force[ne + i])
+                    break
+            limit = self.base[j] + self.drag_joint + self.torque[j]
+            share = (self.drag_joint + self.torque[j]) / limit if limit > 0 else 0.0
+            w = share * f * dq
+            self.energy += w
+            p = w * inv_dt
+            if p > self.power_max:
+                self.power_max = p
+            if p > 0.0:
+                self.positive_steps += 1
+        self.steps += 1
+        # 2. advance hysteresis + first-order lag and write the next step's friction limit
+        hb, decay, drag = self.half_band, self.decay, self.drag_joint
+        fl = m.dof_frictionloss
+        for j, a in enumerate(self.dof):
+            c = self.cmd[j]
+            y = self.play[j]
+            if c > y + hb:
+                y = c - hb
+            elif c < y - hb:
+                y = c + hb
+            if y < 0.0:
+                y = 0.0
+            self.play[j] = y
+            t = y + (self.torque[j] - y) * decay
+            self.torque[j] = t
+            fl[a] = self.base[j] + drag + t
+
+    def metrics(self) -> dict[str, float]:
+        return {
+            "brake_power_max_w": self.power_max if self.steps else 0.0,
+            "brake_energy_j": self.energy,
+            "brake_positive_power_steps": self.positive_steps,
+        }
+
+    def restore(self) -> None:
+        """Put the model's friction back (the model is shared by every MjData)."""
+        for j, a in enumerate(self.dof):
+            self.model.dof_frictionloss[a] = self.base[j]

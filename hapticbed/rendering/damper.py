@@ -1,0 +1,129 @@
+"""Damper walls (Kwon & Song Sec. 4, Figs. 6-7) and the hybrid wall (damper + brake).
+
+A half-space n.x < offset like rendering.wall; inside it, with v_in = -n.v the speed into the
+wall, the motors render a damper that only resists entering (it never pulls while leaving):
+    F = c v_in^k n  for v_in > 0,   k = 1 (F = alpha v), 2 (F = beta v^2), 3 (F = gamma v^3),
+saturated at `max_force_n` along n (the paper: "if the desired force is greater than the
+actuator limits, the output force is saturated to the maximum force"). Kwon & Song's wall:
+gamma = 1.6e6 N s^3/m^3, 100 N at 40 mm/s, saturated at ~100 N (the device gives > 80 N
+everywhere, 100 N in most of its workspace).
+
+The hybrid wall adds the brake element of Fig. 6: on contact it asks for a force
+`brake_force_n` along n from the brakes (`ctx.brake_force`, hapticbed.allocation), which engage
+only on joints whose motion that force opposes: the handle is stopped and held while pushed
+in, and released as soon as it moves out. The spring wall of the active and PO/PC systems is
+rendering.wall with damping 0 (15 N/mm).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from operator import mul
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import Field, field_validator
+
+from hapticbed.registry import Block, ConfigError, renderers
+from hapticbed.rendering.base import LoopContext, Renderer
+
+
+def _unit(v: tuple[float, ...]) -> tuple[float, ...]:
+    norm = math.sqrt(sum(c * c for c in v))
+    if not v or norm == 0.0:
+        raise ValueError("a non-zero vector")
+    return tuple(c / norm for c in v)
+
+
+@renderers.register
+class DamperWallParams(Block):
+    """`[environment] type = "damper_wall"`: F = c v_in^exponent inside n.x < offset_m."""
+
+    type: Literal["damper_wall"]
+    normal: tuple[float, ...] = (0.0, 1.0)
+    offset_m: float = 0.1
+    exponent: Literal[1, 2, 3] = 3
+    coefficient: float = Field(1.6e6, ge=0, description="N s^k / m^k")
+    max_force_n: float = Field(100.0, gt=0)
+    brake_force_n: float = Field(0.0, ge=0)
+
+    @field_validator("normal")
+    @classmethod
+    def _normal(cls, v: tuple[float, ...]) -> tuple[float, ...]:
+        return _unit(v)
+
+    def build(self) -> DamperWall:
+        return DamperWall(self.normal, self.offset_m, self.exponent, self.coefficient,
+                          self.max_force_n, self.brake_force_n)
+
+
+@renderers.register
+class HybridWallParams(Block):
+    """`[environment] type = "hybrid_wall"`: Kwon & Song's hybrid wall, the gamma v^3 motor
+    damper plus the brakes engaged on contact (needs `[actuation] type = "hhd"`)."""
+
+    type: Literal["hybrid_wall"]
+    normal: tuple[float, ...] = (0.0, 1.0)
+    offset_m: float = 0.1
+    coefficient: float = Field(1.6e6, ge=0, description="gamma, N s^3/m^3")
+    max_force_n: float = Field(100.0, gt=0)
+    brake_force_n: float = Field(400.0, gt=0)
+
+    @field_validator("normal")
+    @classmethod
+    def _normal(cls, v: tuple[float, ...]) -> tuple[float, ...]:
+        return _unit(v)
+
+    def build(self) -> DamperWall:
+        return DamperWall(self.normal, self.offset_m, 3, self.coefficient, self.max_force_n,
+                          self.brake_force_n)
+
+
+class DamperWall(Renderer):
+    def __init__(self, normal: Sequence[float], offset_m: float, exponent: int,
+                 coefficient: float, max_force_n: float, brake_force_n: float) -> None:
+        self.n = [float(c) for c in normal]
+        self.offset = float(offset_m)
+        self.k = int(exponent)
+        self.c = float(coefficient)
+        self.fmax = float(max_force_n)
+        self.fb = float(brake_force_n)
+
+    def reset(self, ctx: LoopContext) -> None:
+        if len(self.n) != ctx.device.n_task:
+            raise ConfigError(f"environment.normal: expected {ctx.device.n_task} components for "
+                              f"the {ctx.device.name} device, got {len(self.n)}")
+        self.zero = [0.0] * len(self.n)
+        self.brake = None
+        if self.fb > 0:
+            if getattr(ctx.scenario.actuation, "type", None) != "hhd":
+                raise ConfigError("actuation.type: expected 'hhd' (motors and brakes) for a "
+                                  "wall with brake_force_n > 0")
+            self.brake = [0.0] * len(self.n)
+            ctx.brake_force = self.brake  # read by the allocator every tick
+
+    def force(self, t: float, x: Sequence[float], v: Sequence[float]) -> list[float]:
+        n = self.n
+        p = self.offset - sum(map(mul, n, x))
+        brake = self.brake
+        if p <= 0.0:
+            if brake is not None:
+                brake[:] = self.zero
+            return self.zero
+        if brake is not None:
+            fb = self.fb
+            brake[:] = [fb * c for c in n]
+        vin = -sum(map(mul, n, v))
+        if vin <= 0.0:
+            return self.zero
+        mag = self.c * vin ** self.k
+        if mag > self.fmax:
+            mag = self.fmax
+        return [mag * c for c in n]
+
+    def depth(self, x: np.ndarray) -> np.ndarray:
+        return self.offset - x @ np.asarray(self.n)
+
+    def geometry(self) -> list[dict[str, Any]]:
+        return [{"kind": "plane", "normal": self.n, "offset_m": self.offset}]

@@ -1,0 +1,145 @@
+"""Frictional surface (Kwon & Song Sec. 5, Fig. 10): the operator presses on a virtual wall
+and slides along it; the friction is the friction coefficient times the normal force the
+handle F/T sensor measures.
+
+The surface is the half-space n.x < offset; inside it the motors render its reaction (normal)
+force, a spring K p along n. With the hand's force F_h from the F/T sensor (ctx.tick[3]),
+normal load N = max(0, -F_h.n), tangential hand force F_ht = F_h - (F_h.n) n and tangential
+velocity v_t = v - (v.n) n, the friction (static -> kinetic, Fig. 10b):
+    sticking (|v_t| < stick_speed and |F_ht| <= mu_s N):  F_f = -F_ht      (static)
+    otherwise:                                              F_f = -mu_k N v_t/|v_t|
+(a slip starting from rest, |v_t| small, takes the direction of F_ht).
+
+`mode = "active"`: motors render the friction too, and its magnitude is clipped to |F_ht|
+(Kwon & Song: "the friction force was carefully restricted to less than or equal to F_hx to
+prevent the active motion"), and to zero when it would not oppose the motion.
+`mode = "brake"`: the hybrid system: motors render the normal force, the brakes the friction,
+unclipped (ctx.brake_force; needs `[actuation] type = "hhd"`, mode "motor_brake").
+Channels: `friction_n` (signed along the first tangent), `normal_load_n`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from operator import mul
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import Field, field_validator
+
+from hapticbed.registry import Block, ConfigError, renderers
+from hapticbed.rendering.base import LoopContext, Renderer
+from hapticbed.rendering.damper import _unit
+
+
+@renderers.register
+class FrictionSurfaceParams(Block):
+    """`[environment] type = "friction_surface"`."""
+
+    type: Literal["friction_surface"]
+    normal: tuple[float, ...] = (0.0, -1.0)
+    offset_m: float = -0.22
+    stiffness_n_per_m: float = Field(15000.0, ge=0)
+    static_friction: float = Field(0.5, ge=0)
+    kinetic_friction: float = Field(0.4, ge=0)
+    stick_speed_m_per_s: float = Field(0.002, gt=0)
+    mode: Literal["active", "brake"] = "active"
+
+    @field_validator("normal")
+    @classmethod
+    def _normal(cls, v: tuple[float, ...]) -> tuple[float, ...]:
+        return _unit(v)
+
+    def build(self) -> FrictionSurface:
+        return FrictionSurface(self)
+
+
+class FrictionSurface(Renderer):
+    channels = ("friction_n", "normal_load_n")
+
+    def __init__(self, cfg: FrictionSurfaceParams) -> None:
+        self.n = [float(c) for c in cfg.normal]
+        self.offset = cfg.offset_m
+        self.k = cfg.stiffness_n_per_m
+        self.mus, self.muk = cfg.static_friction, cfg.kinetic_friction
+        self.vstick = cfg.stick_speed_m_per_s
+        self.active = cfg.mode == "active"
+        self._vals = [0.0, 0.0]
+
+    def reset(self, ctx: LoopContext) -> None:
+        dev = ctx.device
+        if len(self.n) != dev.n_task:
+            raise ConfigError(f"environment.normal: expected {dev.n_task} components, got {len(self.n)}")
+        self.zero = [0.0] * len(self.n)
+        self.tick = ctx.tick
+        # first tangent (2-D: n rotated by +90 deg), for the signed friction channel
+        self.t1 = [-self.n[1], self.n[0]] if len(self.n) == 2 else [1.0] + [0.0] * (len(self.n) - 1)
+        self.brake = None
+        if not self.active:
+            act = ctx.scenario.actuation
+            if getattr(act, "type", None) != "hhd" or getattr(act, "mode", None) == "motor":
+                raise ConfigError("actuation: expected type 'hhd' with mode 'motor_brake' or "
+                                  "'brake' for a friction surface in mode 'brake'")
+            self.brake = [0.0] * len(self.n)
+            ctx.brake_force = self.brake
+
+    def friction(self, v: Sequence[float], fh: Sequence[float], load: float) -> list[float]:
+        """The friction force (task space) for velocity v, hand force fh, normal load."""
+        n = self.n
+        fhn = sum(map(mul, fh, n))
+        vn = sum(map(mul, v, n))
+        ft = [a - fhn * c for a, c in zip(fh, n)]
+        vt = [a - vn * c for a, c in zip(v, n)]
+        sft = math.sqrt(sum(a * a for a in ft))
+        svt = math.sqrt(sum(a * a for a in vt))
+        if svt < self.vstick and sft <= self.mus * load:
+            f = [-a for a in ft]
+        else:
+            mag = self.muk * load
+            if svt >= self.vstick:
+                f = [-mag * a / svt for a in vt]
+            elif sft > 0.0:
+                f = [-mag * a / sft for a in ft]
+            else:
+                f = list(self.zero)
+        if self.active:
+            # never more than the hand's tangential force, never along the motion
+            mag = math.sqrt(sum(a * a for a in f))
+            if mag > sft:
+                f = [a * sft / mag for a in f] if mag > 0 else f
+            if sum(map(mul, f, vt)) > 0.0:
+                f = list(self.zero)
+        return f
+
+    def force(self, t: float, x: Sequence[float], v: Sequence[float]) -> list[float]:
+        n = self.n
+        p = self.offset - sum(map(mul, n, x))
+        brake = self.brake
+        if p <= 0.0:
+            self._vals = [0.0, 0.0]
+            if brake is not None:
+                brake[:] = self.zero
+            return self.zero
+        fh = self.tick[3]
+        load = -sum(map(mul, fh, n))
+        if load < 0.0:
+            load = 0.0
+        ff = self.friction(v, fh, load)
+        self._vals = [sum(map(mul, ff, self.t1)), load]
+        kp = self.k * p
+        fn = [kp * c for c in n]
+        if brake is not None:
+            brake[:] = ff
+            return fn
+        return [a + b for a, b in zip(fn, ff)]
+
+    @property
+    def values(self) -> list[float]:
+        return self._vals
+
+    def depth(self, x: np.ndarray) -> np.ndarray:
+        return self.offset - x @ np.asarray(self.n)
+
+    def geometry(self) -> list[dict[str, Any]]:
+        return [{"kind": "plane", "normal": self.n, "offset_m": self.offset}]

@@ -82,7 +82,12 @@ class ParticleBrakes:
         self.play = [0.0] * n  # hysteresis output
         self.torque = [0.0] * n  # actual brake torque at the joint (excluding drag)
         self.power_max = -math.inf
+        self.power_min = math.inf
         self.energy = 0.0
+        self.positive_energy = 0.0
+        self.rows = None
+        self.ne = -1
+        self.inv_dt = 1.0 / dt
         self.positive_steps = 0
         self.steps = 0
         for j, a in enumerate(self.dof):
@@ -104,58 +109,78 @@ class ParticleBrakes:
 
     def probe(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
         """After every physics step: measure the step's brake power, then advance the brake."""
-        # 1. the power of the friction row that acted during the step just taken
-        nf = d.nf
-        if nf:
-            ne = d.ne
-            rows_t = d.efc_type[ne:ne + nf]
-            rows_id = d.efc_id[ne:ne + nf]
-            force = d.efc_force
-        qpos = d.qpos
-        inv_dt = 1.0 / self.dt
-        for j, a in enumerate(self.dof):
-            q = float(qpos[self.qpos_adr[j]])
-            dq = q - self.prev_q[j]
-            self.prev_q[j] = q
-            if not nf:
+        # 1. the power of the friction rows that acted during the step just taken. Friction
+        #    rows follow the equality rows, one per dof with frictionloss > 0, in dof order
+        #    (all dofs of the five-bar have some): their index is found once and checked.
+        rows = self.rows
+        if rows is None:
+            rows = self.rows = self._find_rows(d)
+        ne = d.ne
+        if ne != self.ne:
+            rows = self.rows = self._find_rows(d)
+        force = d.efc_force.tolist() if rows else ()
+        qpos = d.qpos.tolist()
+        inv_dt, drag, tq, base, prev = self.inv_dt, self.drag_joint, self.torque, self.base, self.prev_q
+        for j, a in enumerate(self.qpos_adr):
+            q = qpos[a]
+            dq = q - prev[j]
+            prev[j] = q
+            r = rows[j] if rows else -1
+            if r < 0:
                 continue
-            f = 0.0
-            for i in range(nf):
-                if rows_t[i] == self.row_type and rows_id[i] == a:
-                    f = float(force[ne + i])
-                    break
-            limit = self.base[j] + self.drag_joint + self.torque[j]
-            share = (self.drag_joint + self.torque[j]) / limit if limit > 0 else 0.0
-            w = share * f * dq
+            b = drag + tq[j]
+            w = b / (base[j] + b) * force[r] * dq if b > 0 else 0.0
             self.energy += w
+            if w > 0.0:
+                self.positive_energy += w
+                self.positive_steps += 1
             p = w * inv_dt
             if p > self.power_max:
                 self.power_max = p
-            if p > 0.0:
-                self.positive_steps += 1
+            if p < self.power_min:
+                self.power_min = p
         self.steps += 1
         # 2. advance hysteresis + first-order lag and write the next step's friction limit
-        hb, decay, drag = self.half_band, self.decay, self.drag_joint
+        hb, decay = self.half_band, self.decay
         fl = m.dof_frictionloss
+        cmd, play = self.cmd, self.play
         for j, a in enumerate(self.dof):
-            c = self.cmd[j]
-            y = self.play[j]
+            c = cmd[j]
+            y = play[j]
             if c > y + hb:
                 y = c - hb
             elif c < y - hb:
                 y = c + hb
             if y < 0.0:
                 y = 0.0
-            self.play[j] = y
-            t = y + (self.torque[j] - y) * decay
-            self.torque[j] = t
-            fl[a] = self.base[j] + drag + t
+            play[j] = y
+            t = y + (tq[j] - y) * decay
+            tq[j] = t
+            fl[a] = base[j] + drag + t
+
+    def _find_rows(self, d: mujoco.MjData) -> list[int]:
+        """efc row of each brake dof's friction (-1: none this step)."""
+        self.ne = d.ne
+        typ = d.efc_type.tolist()
+        ids = d.efc_id.tolist()
+        rows = []
+        for a in self.dof:
+            r = -1
+            for i in range(d.ne, d.ne + d.nf):
+                if typ[i] == self.row_type and ids[i] == a:
+                    r = i
+                    break
+            rows.append(r)
+        return rows
 
     def metrics(self) -> dict[str, float]:
         return {
             "brake_power_max_w": self.power_max if self.steps else 0.0,
+            "brake_power_min_w": self.power_min if self.steps else 0.0,
             "brake_energy_j": self.energy,
+            "brake_positive_energy_j": self.positive_energy,
             "brake_positive_power_steps": self.positive_steps,
+            "physics_steps": self.steps,
         }
 
     def restore(self) -> None:

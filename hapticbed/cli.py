@@ -144,5 +144,8 @@ def bench(duration_s: float, repeat: int) -> None:
     click.echo(b.report(b.run(duration_s, repeat)))
 
 
+main.add_command(__import__("hapticbed.analysis.fme", fromlist=["fme_command"]).fme_command)
+main.add_command(__import__("hapticbed.compare", fromlist=["compare_command"]).compare_command)
+
 if __name__ == "__main__":
     main()

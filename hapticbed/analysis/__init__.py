@@ -1,0 +1,1 @@
+"""Offline analyses of a device (no simulation): force manipulability, ..."""

@@ -1,0 +1,148 @@
+"""`hapticbed compare SCENARIO...`: run several scenarios and put them side by side.
+
+Prints a table (bounces, max penetration, steady-state error, transient time, peak force,
+energy delivered, stable, and the brake's passivity check when a brake is used), writes overlay
+PNGs in the paper's style (position, velocity and force vs time from the first contact; force
+vs position) and one Rerun recording holding every run (each under /runs/<name>/...). The
+Kwon & Song Table 1 comparison is `hapticbed compare scenarios/kwon/{active,pocp,hybrid}_{weak,strong}.toml`.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import click
+import numpy as np
+
+ROWS = (
+    ("bounces", "bounces", 1.0, "{:.0f}"),
+    ("max penetration (mm)", "max_penetration_m", 1e3, "{:.2f}"),
+    ("steady-state error (mm)", "steady_state_error_m", 1e3, "{:.2f}"),
+    ("transient time (s)", "settling_time_s", 1.0, "{:.3f}"),
+    ("peak force (N)", "peak_force_n", 1.0, "{:.1f}"),
+    ("energy delivered (J)", "energy_delivered_j", 1.0, "{:.3f}"),
+    ("limit cycle amplitude (mm)", "limit_cycle_amplitude_m", 1e3, "{:.2f}"),
+    ("stable", "stable", None, None),
+    ("brake power max (W)", "brake_power_max_w", 1.0, "{:.2e}"),
+    ("brake energy (J)", "brake_energy_j", 1.0, "{:.3f}"),
+)
+
+
+def _cell(v, scale, fmt) -> str:
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "-"
+    if isinstance(v, bool) or scale is None:
+        return "yes" if v else "no"
+    return fmt.format(v * scale)
+
+
+def table(results) -> str:
+    names = [r.scenario.name for r in results]
+    w0 = max(len(r[0]) for r in ROWS)
+    w = max(12, *(len(n) for n in names))
+    lines = [f"{'':<{w0}}  " + "  ".join(f"{n:>{w}}" for n in names)]
+    for label, key, scale, fmt in ROWS:
+        lines.append(f"{label:<{w0}}  " + "  ".join(
+            f"{_cell(r.metrics.get(key), scale, fmt):>{w}}" for r in results))
+    return "\n".join(lines)
+
+
+def _contact_series(r):
+    """Time from first contact (or from the start), depth (mm), normal speed (mm/s), force (N)."""
+    depth = r.depth
+    t = r.t
+    if depth is None:
+        x = r.x_true[:, -1]
+        return t, x * 1e3, r.v_true[:, -1] * 1e3, r.f_applied[:, -1]
+    inside = np.flatnonzero(depth > 0)
+    t0 = t[inside[0]] if inside.size else 0.0
+    g = r.renderer.geometry()
+    n = np.asarray(g[0]["normal"]) if g else np.eye(r.device.n_task)[-1]
+    vn = -(r.v_true @ n)  # speed into the wall
+    fn = r.f_applied @ n  # force along the outward normal
+    return t - t0, depth * 1e3, vn * 1e3, fn
+
+
+def plots(results, out: Path, stem: str) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+    fig2, ax2 = plt.subplots(figsize=(6, 5))
+    for r in results:
+        t, d, vn, fn = _contact_series(r)
+        for ax, y in zip(axes, (d, vn, fn)):
+            ax.plot(t, y, lw=1, label=r.scenario.name)
+        ax2.plot(d, fn, lw=0.8, label=r.scenario.name)
+    for ax, lab in zip(axes, ("penetration (mm)", "velocity into wall (mm/s)", "wall force (N)")):
+        ax.set_ylabel(lab)
+        ax.grid(alpha=0.3)
+        ax.axvline(0.0, color="k", lw=0.5)
+    axes[-1].set_xlabel("time from first contact (s)")
+    axes[0].legend(fontsize=7)
+    ax2.set_xlabel("penetration (mm)")
+    ax2.set_ylabel("wall force (N)")
+    ax2.grid(alpha=0.3)
+    ax2.legend(fontsize=7)
+    paths = [out / f"{stem}_time.png", out / f"{stem}_force_position.png"]
+    fig.tight_layout()
+    fig.savefig(paths[0], dpi=110)
+    fig2.tight_layout()
+    fig2.savefig(paths[1], dpi=110)
+    plt.close(fig)
+    plt.close(fig2)
+    return paths
+
+
+def recording(results, path: Path) -> Path:
+    """One .rrd with every run's series under /runs/<name>/ (batched send_columns)."""
+    import rerun as rr
+
+    tmp = path.with_suffix(".rrd.part")
+    rec = rr.RecordingStream("hapticbed", recording_id="compare-" + "-".join(
+        r.scenario.name for r in results), send_properties=False)
+    rec.save(str(tmp))
+    for r in results:
+        times = rr.TimeColumn("sim", duration=r.t)
+        t, d, vn, fn = _contact_series(r)
+        base = f"/runs/{r.scenario.name}"
+        for name, y in (("penetration_mm", d), ("velocity_mm_per_s", vn), ("force_n", fn),
+                        ("energy_j", r.device_energy_j)):
+            rr.send_columns(f"{base}/{name}", indexes=[times],
+                            columns=rr.Scalars.columns(scalars=np.asarray(y, dtype=float)),
+                            recording=rec)
+        for name, y in r.channels.items():
+            rr.send_columns(f"{base}/channels/{name}", indexes=[times],
+                            columns=rr.Scalars.columns(scalars=y), recording=rec)
+    rec.flush()
+    rec.disconnect()
+    tmp.replace(path)
+    return path
+
+
+@click.command(name="compare")
+@click.argument("scenario_files", nargs=-1, required=True, type=click.Path(dir_okay=False))
+@click.option("--out", "out_dir", default="runs", show_default=True, type=click.Path(file_okay=False))
+@click.option("--name", "stem", default="compare", show_default=True, help="Stem of the output files.")
+@click.option("--set", "sets", multiple=True, metavar="KEY=VALUE", help="Override in every scenario.")
+@click.option("--no-record", is_flag=True, help="Skip the .rrd.")
+def compare_command(scenario_files: tuple[str, ...], out_dir: str, stem: str,
+                    sets: tuple[str, ...], no_record: bool) -> None:
+    """Run SCENARIO_FILES and compare them: table, overlay PNGs, one Rerun recording."""
+    from hapticbed.cli import prepare
+
+    loops = [prepare(f, sets)[1] for f in scenario_files]  # all validated before any run
+    results = []
+    for lp in loops:
+        results.append(lp.run())
+        click.echo(f"ran {lp.scenario.name}", err=True)
+    click.echo(table(results))
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    for p in plots(results, out, stem):
+        click.echo(f"wrote {p}")
+    if not no_record:
+        click.echo(f"wrote {recording(results, out / f'{stem}.rrd')}")

@@ -42,6 +42,12 @@ def table(results) -> str:
     w0 = max(len(r[0]) for r in ROWS)
     w = max(12, *(len(n) for n in names))
     lines = [f"{'':<{w0}}  " + "  ".join(f"{n:>{w}}" for n in names)]
+    speeds = []
+    for r in results:
+        t, d, vn, fn = _contact_series(r)
+        i = np.flatnonzero(d > 0)
+        speeds.append(f"{vn[i[0]]:.0f}" if i.size else "-")
+    lines.append(f"{'contact speed (mm/s)':<{w0}}  " + "  ".join(f"{c:>{w}}" for c in speeds))
     for label, key, scale, fmt in ROWS:
         lines.append(f"{label:<{w0}}  " + "  ".join(
             f"{_cell(r.metrics.get(key), scale, fmt):>{w}}" for r in results))

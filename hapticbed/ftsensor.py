@@ -1,16 +1,18 @@
 """Force/torque sensor at the handle (Kwon & Song Fig. 4: "the force that a user exerts or
 feels is measured by the force/torque sensor installed at the end-effector").
 
-A real MuJoCo `force` sensor between the operator's hand and the device: the hand's actuators
-(spring-damper and push, devices.base.Device.add_hand) are moved onto a site `ft` of the hand
-body, which is welded to the handle, so the sensor on that site measures the interaction force
-between the hand (its mass included: F_act - m_h a) and the handle, exactly what a sensor
-between grip and linkage sees. Without a hand mass a massless grip body carries the site.
-The sensor's site-frame reading is rotated into the world and projected on the device's task
-axes; as configured, seeded Gaussian noise is added and the result quantised (mid-tread, like
-the encoders). It is read once per servo tick, before the renderer, and offered to every block
-through `ctx.tick[3]` (task-space force the operator applies to the handle, N); recorded as the
-channels `ft_<axis>`.
+What a sensor between the grip and the linkage reads: the force the operator's hand applies to
+the handle, F_ft = F_h - m_h a (the hand impedance's force, less what accelerates the hand's
+own mass, which sits on the operator's side of the sensor). Made of MuJoCo sensors:
+`actuatorfrc` on each of the hand's actuators (spring-damper and push, devices.base.add_hand)
+gives F_h per task axis; a `force` sensor on a site of the hand body (welded to the handle)
+gives the force the handle exerts on the hand mass, m_h a (site frame, rotated into the world
+here). MuJoCo's `force` sensor alone cannot do it: actuator forces enter as generalized
+forces, not as body forces, so the hand's force never appears in the body's cfrc_int.
+As configured, seeded Gaussian noise is added and the result quantised (mid-tread, like the
+encoders). Read once per servo tick, before the renderer (the sensordata of the tick's last
+physics step), offered to every block through `ctx.tick[3]` (N, task axes) and recorded as
+the channels `ft_<axis>`.
 """
 
 from __future__ import annotations
@@ -48,20 +50,18 @@ class ForceSensor:
         if not self.cfg.enabled or not getattr(device, "_hand_added", False):
             return
         spec = device.spec
-        try:
-            body = spec.body("hand")
-        except Exception:  # noqa: BLE001 - MjSpec raises on a missing name in some versions
-            body = None
-        if body is None:
-            handle = spec.site("handle")
-            body = handle.parent.add_body(name="ft_grip", pos=handle.pos)
-        body.add_site(name="ft", pos=[0.0, 0.0, 0.0], size=[0.004, 0, 0])
+        self.n_hand = 0
         for i in range(device.n_task):
             for kind in ("hand_spring", "hand_force"):
-                spec.actuator(f"{kind}{i}").target = "ft"
-        s = spec.add_sensor(name="handle_ft", type=mujoco.mjtSensor.mjSENS_FORCE,
-                            objtype=mujoco.mjtObj.mjOBJ_SITE, objname="ft")
-        del s
+                spec.add_sensor(name=f"ft_{kind}{i}", type=mujoco.mjtSensor.mjSENS_ACTUATORFRC,
+                                objtype=mujoco.mjtObj.mjOBJ_ACTUATOR, objname=f"{kind}{i}")
+        self.has_mass = False
+        for b in spec.bodies:
+            if b.name == "hand":
+                b.add_site(name="ft", pos=[0.0, 0.0, 0.0], size=[0.004, 0, 0])
+                spec.add_sensor(name="handle_ft", type=mujoco.mjtSensor.mjSENS_FORCE,
+                                objtype=mujoco.mjtObj.mjOBJ_SITE, objname="ft")
+                self.has_mass = True
         self.active = True
 
     def reset(self, ctx, seed: int) -> None:
@@ -74,9 +74,13 @@ class ForceSensor:
             return
         m, d = dev.model, dev.data
         self.data = d
-        self.adr = int(m.sensor_adr[m.sensor("handle_ft").id])
-        self.site = int(m.site("ft").id)
+        self.act_adr = [(int(m.sensor_adr[m.sensor(f"ft_hand_spring{i}").id]),
+                         int(m.sensor_adr[m.sensor(f"ft_hand_force{i}").id])) for i in range(n)]
+        if self.has_mass:
+            self.adr = int(m.sensor_adr[m.sensor("handle_ft").id])
+            self.site = int(m.site("ft").id)
         self.axes = [tuple(float(c) for c in a) for a in dev.task_axes]
+        self.sign = 1.0
         self.res = self.cfg.resolution_n
         self.inv = 1.0 / self.res if self.res > 0 else 0.0
         sd = self.cfg.noise_std_n
@@ -88,14 +92,18 @@ class ForceSensor:
         if not self.active:
             return self.zero
         d = self.data
-        a = self.adr
-        f0, f1, f2 = d.sensordata[a:a + 3].tolist()
-        r = d.site_xmat[self.site].tolist()
-        # The sensor gives the force of the parent (handle) on the child (hand) in the site
-        # frame; the hand pushes the handle with its opposite.
-        w = (-(r[0] * f0 + r[1] * f1 + r[2] * f2), -(r[3] * f0 + r[4] * f1 + r[5] * f2),
-             -(r[6] * f0 + r[7] * f1 + r[8] * f2))
-        out = [ax[0] * w[0] + ax[1] * w[1] + ax[2] * w[2] for ax in self.axes]
+        sd = d.sensordata.tolist()
+        out = [sd[a] + sd[b] for a, b in self.act_adr]
+        if self.has_mass:
+            a = self.adr
+            f0, f1, f2 = sd[a], sd[a + 1], sd[a + 2]
+            r = d.site_xmat[self.site].tolist()
+            # handle -> hand force (m_h a) in the world; the operator's force on the handle is
+            # the hand's force less it
+            w = (r[0] * f0 + r[1] * f1 + r[2] * f2, r[3] * f0 + r[4] * f1 + r[5] * f2,
+                 r[6] * f0 + r[7] * f1 + r[8] * f2)
+            out = [o - self.sign * (ax[0] * w[0] + ax[1] * w[1] + ax[2] * w[2])
+                   for o, ax in zip(out, self.axes)]
         if self.noise is not None:
             out = [o + e for o, e in zip(out, self.noise[k])]
         if self.res:

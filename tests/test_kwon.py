@@ -1,0 +1,254 @@
+"""Kwon & Song (2006) hybrid device: brakes, allocation modes, F/T sensor, walls, PO/PC,
+friction and FME. Regression tests assert the paper's physical findings, with tolerances from
+the physics (stated next to each), never numbers copied from a run."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hapticbed import scenario
+from hapticbed.analysis import fme
+from hapticbed.loop import Loop
+
+KWON = Path(__file__).resolve().parent.parent / "scenarios" / "kwon"
+
+
+def run(name: str, **over):
+    return Loop(scenario.load(KWON / f"{name}.toml").with_(**over)).run()
+
+
+@pytest.fixture(scope="module")
+def walls():
+    """The Table 1 runs, shortened (contact at ~0.8 s weak, ~0.13 s strong)."""
+    out = {}
+    for name in ("active_strong", "pocp_strong", "hybrid_weak", "hybrid_strong"):
+        out[name] = run(name, duration_s=1.7 if name.endswith("weak") else 1.2)
+    return out
+
+
+def assert_brake_passive(res):
+    """Brake power <= 0 on every physics step. MuJoCo's friction row is a soft constraint:
+    with solimpfriction 0.9999 the residual is (1 - imp)/imp ~ 1e-4 of the row's action, so
+    any positive brake power must stay below 1e-4 of the largest dissipated power and the
+    positive work below 1e-6 of the dissipated work (both are ~1e-10 here)."""
+    m = res.metrics
+    assert m["physics_steps"] == len(res.t) * res.scenario.substeps  # the probe ran every step
+    assert m["brake_energy_j"] < 0.0
+    assert m["brake_power_max_w"] <= 1e-4 * abs(m["brake_power_min_w"])
+    assert m["brake_positive_energy_j"] <= 1e-6 * abs(m["brake_energy_j"])
+
+
+# ------------------------------------------------------------------------------- brake
+def test_brake_power_never_positive_in_wall_scenarios(walls):
+    for name in ("hybrid_weak", "hybrid_strong"):
+        assert_brake_passive(walls[name])
+
+
+@pytest.mark.parametrize("name", ["friction_hybrid_weak", "friction_hybrid_strong"])
+def test_brake_power_never_positive_in_friction_scenarios(name):
+    assert_brake_passive(run(name, duration_s=1.5))
+
+
+def test_brake_first_order_response_and_limit():
+    """Step command: after one time constant (50 ms) the torque is 1 - 1/e of the step; the
+    command is clipped at 40 N m x 5 at the joint."""
+    lp = Loop(scenario.load(KWON / "hybrid_weak.toml"))
+    b = lp.allocator.brakes
+    b.command(0, 1e6)
+    assert b.cmd[0] == pytest.approx(200.0)
+    b.command(0, 100.0)
+    m, d = lp.model, lp.data
+    for _ in range(500):  # 50 ms of 0.1 ms steps, probe after each
+        b.probe(m, d)
+    assert b.torque[0] == pytest.approx(100.0 * (1.0 - math.exp(-1.0)), rel=1e-9)
+    assert m.dof_frictionloss[lp.device.dof_adr[0]] == pytest.approx(
+        b.base[0] + 5 * 0.8 + b.torque[0])
+
+
+def test_brake_hysteresis_play():
+    """With hysteresis h the output stays put while the command moves inside +-h/2."""
+    s = scenario.load(KWON / "hybrid_weak.toml").with_(**{
+        "actuation.brake.hysteresis_n_m": 2.0, "actuation.brake.time_constant_s": 0.0})
+    lp = Loop(s)
+    b, m, d = lp.allocator.brakes, lp.model, lp.data
+    b.command(0, 50.0)
+    b.probe(m, d)
+    assert b.torque[0] == pytest.approx(50.0 - 5.0)  # band 2 N m at the shaft = 10 at the joint
+    b.command(0, 42.0)  # inside the band: no change
+    b.probe(m, d)
+    assert b.torque[0] == pytest.approx(45.0)
+
+
+def test_brake_only_mode_drops_and_reports_what_it_cannot_render():
+    """Brake-only on the spring wall: motors off; the wall pushing the handle out (with the
+    motion, while leaving) cannot be rendered by a brake, so part of it is dropped."""
+    segs = [{"kind": "approach", "direction": [0, 1], "speed_m_per_s": 0.15, "duration_s": 0.3},
+            {"kind": "approach", "direction": [0, -1], "speed_m_per_s": 0.1, "duration_s": 0.5}]
+    res = run("active_strong", duration_s=0.8, actuation={"type": "hhd", "mode": "brake"},
+              operator={"type": "hand", "stiffness_n_per_m": 1000.0, "damping_n_s_per_m": 20.0,
+                        "segments": segs})
+    assert np.all(res.u_cmd == 0.0)
+    assert res.metrics["unrealised_torque_fraction"] > 0.0
+    assert res.channels["unrealised_torque_n_m"].max() > 0.0
+    assert_brake_passive(res)
+    # the brakes stop the handle: it never bounces off a brake-only wall
+    assert res.metrics["bounces"] == 0
+
+
+# ----------------------------------------------------------------------- F/T sensor
+def test_ft_sensor_reads_the_applied_force():
+    """A pure force operator (no hand mass): the sensor between grip and handle reads the
+    applied force exactly (rotated from the moving site frame into the task axes)."""
+    s = scenario.load(KWON / "active_weak.toml").with_(
+        operator={"type": "force", "profile": [[0.0, 3.0, -5.0], [1.0, 3.0, -5.0]]},
+        environment={"type": "none"}, duration_s=0.05)
+    res = Loop(s).run()
+    fx, fy = res.channels["ft_x"][1:], res.channels["ft_y"][1:]
+    assert np.allclose(fx, 3.0, atol=1e-6) and np.allclose(fy, -5.0, atol=1e-6)
+
+
+def test_ft_sensor_excludes_the_hand_mass():
+    """A 0.7 kg hand pushing 5 N on the free device (mass M): the handle feels
+    5 M/(M + m_h), between 0 and 5 N, not the 5 N the hand's muscles apply."""
+    s = scenario.load(KWON / "active_weak.toml").with_(
+        operator={"type": "hand", "stiffness_n_per_m": 0.0, "damping_n_s_per_m": 0.0,
+                  "segments": [{"kind": "push", "direction": [0, 1], "force_n": 5.0, "duration_s": 1.0}]},
+        environment={"type": "none"}, duration_s=0.03)
+    res = Loop(s).run()
+    assert np.allclose(res.hand_force[5:, 1], 5.0)
+    fy = res.channels["ft_y"][5:]
+    assert np.all((fy > 0.5) & (fy < 4.5))
+
+
+def test_ft_sensor_quantised_and_noisy():
+    over = {"operator": {"type": "force", "profile": [[0.0, 3.04, -5.0]]},
+            "environment": {"type": "none"}, "duration_s": 0.05,
+            "force_sensor": {"resolution_n": 0.1}}
+    res = Loop(scenario.load(KWON / "active_weak.toml").with_(**over)).run()
+    assert np.allclose(res.channels["ft_x"][1:], 3.0, atol=1e-12)  # 3.04 -> 3.0
+    over["force_sensor"] = {"noise_std_n": 0.5}
+    a = Loop(scenario.load(KWON / "active_weak.toml").with_(**over)).run().channels["ft_x"]
+    b = Loop(scenario.load(KWON / "active_weak.toml").with_(**over)).run().channels["ft_x"]
+    assert np.array_equal(a, b)  # seeded
+    assert 0.3 < np.std(a[1:]) < 0.7
+
+
+# ----------------------------------------------------------------------------- walls
+def test_damper_wall_law_and_saturation():
+    from hapticbed.rendering.damper import DamperWall
+
+    w = DamperWall((0.0, -1.0), -0.22, 3, 1.6e6, 100.0, 0.0)
+
+    class Ctx:
+        class device:
+            n_task = 2
+            name = "fivebar"
+
+    w.reset(Ctx)
+    inside = [0.0, 0.23]
+    assert w.force(0, inside, [0.0, 0.025])[1] == pytest.approx(-1.6e6 * 0.025**3)  # 25 N
+    assert w.force(0, inside, [0.0, 0.2])[1] == pytest.approx(-100.0)  # saturated
+    assert w.force(0, inside, [0.0, -0.1]) == [0.0, 0.0]  # never pulls while leaving
+    assert w.force(0, [0.0, 0.21], [0.0, 0.1]) == [0.0, 0.0]  # outside
+
+
+# ---------------------------------------------------------------- Table 1 findings
+def test_active_wall_bounces_or_oscillates_at_high_speed(walls):
+    m = walls["active_strong"].metrics
+    assert m["bounces"] > 1 or m["limit_cycle"]
+
+
+def test_hybrid_wall_never_bounces_and_is_stable(walls):
+    for name in ("hybrid_weak", "hybrid_strong"):
+        m = walls[name].metrics
+        assert m["bounces"] == 0
+        assert m["stable"]
+        assert m["energy_delivered_j"] < 0.0  # the motor damper + brake only take energy
+
+
+def test_hybrid_steady_state_error_grows_with_speed_and_exceeds_the_spring(walls):
+    """The brake stops the handle where it is: the faster the contact the deeper. A settled
+    15 N/mm spring wall pushed with F sits at F/K; the hybrid wall (no spring) sits deeper."""
+    weak = walls["hybrid_weak"].metrics["steady_state_error_m"]
+    strong = walls["hybrid_strong"].metrics["steady_state_error_m"]
+    assert 0.0 < weak < strong
+    push_n, k = 100.0, 15000.0
+    assert strong > push_n / k
+
+
+def test_pocp_takes_energy_out_of_the_oscillating_active_wall(walls):
+    """With the 7 ms motor lag PO/PC (observing the modelled motor force) cannot make the
+    15 N/mm wall passive within the motor limits, but it must remove most of the energy the
+    active wall delivers and shrink the oscillation."""
+    a, p = walls["active_strong"].metrics, walls["pocp_strong"].metrics
+    assert p["energy_delivered_j"] < 0.25 * a["energy_delivered_j"]
+    assert p["max_penetration_m"] < a["max_penetration_m"]
+
+
+def test_pocp_stops_a_sampling_limit_cycle():
+    """Where PO/PC's assumption holds (actuator lag << sample period): a 30 N/mm wall at
+    500 Hz with an ideal motor limit-cycles from the zero-order hold alone; with PO/PC it
+    bounces at most once and is stable, and its observed energy does not stay negative."""
+    over = {"device.motor_time_constant_s": 0.0, "environment.stiffness_n_per_m": 30000.0,
+            "passivity.motor_time_constant_s": 0.0, "duration_s": 1.5, "servo.rate_hz": 500.0}
+    on = run("pocp_weak", **over)
+    off = run("pocp_weak", **{**over, "passivity": {"type": "none"}})
+    assert off.metrics["limit_cycle"] and off.metrics["bounces"] > 1
+    assert on.metrics["bounces"] <= 1 and on.metrics["stable"]
+    e = on.channels["pocp_energy_j"]
+    alpha = on.channels["pocp_alpha_n_s_per_m"]
+    assert np.any(alpha > 0)  # the PC acted
+    # after the PC acts E returns to >= 0 on the next tick unless alpha hit its cap or |v|
+    # was below the guard: no run of negative E may last longer than 20 ticks (40 ms)
+    neg = np.concatenate([[0], (e < 0).astype(int), [0]])
+    runs = np.flatnonzero(np.diff(neg) == -1) - np.flatnonzero(np.diff(neg) == 1)
+    assert runs.max() <= 20
+    assert e[-1] >= -1e-9
+
+
+# ---------------------------------------------------------------------------- friction
+@pytest.mark.parametrize("name", ["friction_active_weak", "friction_active_strong"])
+def test_active_friction_never_pushes_along_the_slide(name):
+    """The motors' tangential force (the friction) never delivers net positive work along
+    the slide. Tolerance: the ZOH + 7 ms lag let a clipped friction lag a velocity reversal
+    by at most ~tau_m; 1 mJ bounds mu_k N |v| tau_m dt-integrated over such events."""
+    res = run(name, duration_s=2.0)
+    ft = res.f_applied[:, 0]  # x is the surface tangent
+    vx = res.v_true[:, 0]
+    work = np.cumsum(ft * vx) * res.scenario.servo_period_s
+    assert work.max() <= 1e-3
+
+
+# ---------------------------------------------------------------------------------- FME
+def test_fme_motor_minimum_force_matches_the_paper():
+    """Kwon & Song Fig. 2: F_min 81..109 N over the workspace with 22.2 N m joints. Analytic
+    bounds: tau / (L sqrt(1 + |cos|)) lies in [78.5, 111] N; the workspace's extreme points
+    reach near both ends."""
+    t = fme.table(0.005)["motor"]
+    assert 78.5 <= t["min_force_n"] <= 82.0
+    assert 105.0 <= t["max_of_min_force_n"] <= 111.1
+    x, y = np.array([0.0, 0.1]), np.array([0.2, 0.25])
+    fmin, _ = fme.force_range(x, y, fme.MOTOR_JOINT_N_M)
+    q1, q2 = fme.ik(x, y)
+    assert np.allclose(fmin, 22.2 / (0.2 * np.sqrt(1 + np.abs(np.cos(q2 - q1)))))
+    assert fme.table(0.01)["brake"]["min_force_n"] > 360.0  # "> 360 N passively"
+
+
+def test_fme_and_compare_commands(tmp_path):
+    from click.testing import CliRunner
+
+    from hapticbed.cli import main
+
+    r = CliRunner().invoke(main, ["fme", "--out", str(tmp_path)])
+    assert r.exit_code == 0 and (tmp_path / "fme.png").is_file()
+    r = CliRunner().invoke(main, ["compare", str(KWON / "hybrid_weak.toml"), str(KWON / "hybrid_strong.toml"),
+                                  "--set", "duration_s=0.3", "--out", str(tmp_path)])
+    assert r.exit_code == 0, r.output
+    assert "bounces" in r.output and (tmp_path / "compare.rrd").is_file()
+    assert (tmp_path / "compare_time.png").is_file()
+    r = CliRunner().invoke(main, ["compare", str(tmp_path / "missing.toml"), "--out", str(tmp_path / "x")])
+    assert r.exit_code == 2 and not (tmp_path / "x").exists()

@@ -26,7 +26,7 @@ def walls():
     """The Table 1 runs, shortened (contact at ~0.8 s weak, ~0.13 s strong)."""
     out = {}
     for name in ("active_strong", "pocp_strong", "hybrid_weak", "hybrid_strong"):
-        out[name] = run(name, duration_s=2.3 if name.endswith("weak") else 1.2)
+        out[name] = run(name, duration_s=1.8 if name.endswith("weak") else 1.2)
     return out
 
 

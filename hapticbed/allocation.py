@@ -46,6 +46,11 @@ class HybridParams(Block):
     rest_speed_rad_per_s: float = Field(0.005, ge=0)
     rest_torque_n_m: float = Field(0.05, ge=0)
 
+    @property
+    def needs_force_sensor(self) -> bool:
+        """The brake logic uses the handle F/T sensor (hapticbed.ftsensor)."""
+        return self.mode != "motor"
+
     def build(self, device) -> HybridAllocator:
         return HybridAllocator(self, device)
 

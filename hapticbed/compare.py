@@ -20,7 +20,7 @@ ROWS = (
     ("max penetration (mm)", "max_penetration_m", 1e3, "{:.2f}"),
     ("steady-state error (mm)", "steady_state_error_m", 1e3, "{:.2f}"),
     ("transient time (s)", "settling_time_s", 1.0, "{:.3f}"),
-    ("peak force (N)", "peak_force_n", 1.0, "{:.1f}"),
+    ("peak motor force (N)", "peak_force_n", 1.0, "{:.1f}"),
     ("energy delivered (J)", "energy_delivered_j", 1.0, "{:.3f}"),
     ("limit cycle amplitude (mm)", "limit_cycle_amplitude_m", 1e3, "{:.2f}"),
     ("stable", "stable", None, None),
@@ -48,6 +48,11 @@ def table(results) -> str:
         i = np.flatnonzero(d > 0)
         speeds.append(f"{vn[i[0]]:.0f}" if i.size else "-")
     lines.append(f"{'contact speed (mm/s)':<{w0}}  " + "  ".join(f"{c:>{w}}" for c in speeds))
+    felt = []
+    for r in results:
+        ft = _ft(r)
+        felt.append(f"{np.linalg.norm(ft, axis=1).max():.1f}" if ft is not None else "-")
+    lines.append(f"{'peak hand force, F/T (N)':<{w0}}  " + "  ".join(f"{c:>{w}}" for c in felt))
     for label, key, scale, fmt in ROWS:
         lines.append(f"{label:<{w0}}  " + "  ".join(
             f"{_cell(r.metrics.get(key), scale, fmt):>{w}}" for r in results))
@@ -55,42 +60,58 @@ def table(results) -> str:
 
 
 def _contact_series(r):
-    """Time from first contact (or from the start), depth (mm), normal speed (mm/s), force (N)."""
+    """Time from first contact, depth (mm), speed into the wall (mm/s), and the force the
+    operator feels: the handle F/T reading along the wall normal when there is one (it
+    includes the brakes' share, like the paper's measured force), else the motors' force."""
     depth = r.depth
     t = r.t
+    ft = _ft(r)
     if depth is None:
         x = r.x_true[:, -1]
-        return t, x * 1e3, r.v_true[:, -1] * 1e3, r.f_applied[:, -1]
+        f = ft[:, -1] if ft is not None else r.f_applied[:, -1]
+        return t, x * 1e3, r.v_true[:, -1] * 1e3, f
     inside = np.flatnonzero(depth > 0)
     t0 = t[inside[0]] if inside.size else 0.0
     g = r.renderer.geometry()
     n = np.asarray(g[0]["normal"]) if g else np.eye(r.device.n_task)[-1]
     vn = -(r.v_true @ n)  # speed into the wall
-    fn = r.f_applied @ n  # force along the outward normal
+    fn = -(ft @ n) if ft is not None else r.f_applied @ n  # along the outward normal
     return t - t0, depth * 1e3, vn * 1e3, fn
 
 
-def plots(results, out: Path, stem: str) -> list[Path]:
+def _ft(r) -> np.ndarray | None:
+    names = [f"ft_{a}" for a in "xyz"[: r.device.n_task]]
+    if not all(k in r.channels for k in names):
+        return None
+    return np.stack([r.channels[k] for k in names], axis=1)
+
+
+def plots(results, out: Path, stem: str, window_s: tuple[float, float] = (-0.1, 0.8)) -> list[Path]:
+    """Paper style (Kwon & Song Figs. 8-9): one column per run, position / velocity / force
+    vs time from the first contact, plus force vs position of every run overlaid."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+    ncol = len(results)
+    fig, axes = plt.subplots(3, ncol, figsize=(2.6 * ncol + 1, 7), sharex=True, squeeze=False)
     fig2, ax2 = plt.subplots(figsize=(6, 5))
-    for r in results:
+    for c, r in enumerate(results):
         t, d, vn, fn = _contact_series(r)
-        for ax, y in zip(axes, (d, vn, fn)):
-            ax.plot(t, y, lw=1, label=r.scenario.name)
+        sel = (t >= window_s[0]) & (t <= window_s[1])
+        for row, y in enumerate((d, vn, fn)):
+            ax = axes[row][c]
+            ax.plot(t[sel], y[sel], lw=1)
+            ax.grid(alpha=0.3)
+            ax.axvline(0.0, color="k", lw=0.5)
+        axes[0][c].set_title(r.scenario.name, fontsize=9)
+        axes[-1][c].set_xlabel("time from contact (s)")
         ax2.plot(d, fn, lw=0.8, label=r.scenario.name)
-    for ax, lab in zip(axes, ("penetration (mm)", "velocity into wall (mm/s)", "wall force (N)")):
-        ax.set_ylabel(lab)
-        ax.grid(alpha=0.3)
-        ax.axvline(0.0, color="k", lw=0.5)
-    axes[-1].set_xlabel("time from first contact (s)")
-    axes[0].legend(fontsize=7)
+    for row, lab in enumerate(("penetration (mm)", "velocity into wall (mm/s)", "force felt (N)")):
+        axes[row][0].set_ylabel(lab)
     ax2.set_xlabel("penetration (mm)")
-    ax2.set_ylabel("wall force (N)")
+    ax2.set_ylabel("force felt (N)")
     ax2.grid(alpha=0.3)
     ax2.legend(fontsize=7)
     paths = [out / f"{stem}_time.png", out / f"{stem}_force_position.png"]

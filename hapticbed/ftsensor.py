@@ -27,11 +27,14 @@ AXES = ("x", "y", "z")
 
 
 class ForceSensorParams(BaseModel):
-    """`[force_sensor]`: enabled when the operator is a hand (there is a force to measure).
-    `resolution_n` 0 = ideal; `noise_std_n` Gaussian noise per axis, N."""
+    """`[force_sensor]`. `enabled` unset: on when a block of the scenario uses it (its params
+    have `needs_force_sensor` true: the hhd brake logic, the friction surface) and the
+    operator is a hand; it costs ~10-20 % of the physics (MuJoCo's force sensors need
+    mj_rnePostConstraint on every step) and ~4 us per tick. `resolution_n` 0 = ideal;
+    `noise_std_n` Gaussian noise per axis, N."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
-    enabled: bool = True
+    enabled: bool | None = None
     resolution_n: float = Field(0.0, ge=0)
     noise_std_n: float = Field(0.0, ge=0)
 
@@ -46,8 +49,12 @@ class ForceSensor:
         self.channels: tuple[str, ...] = ()
         self.values: list[float] = []
 
-    def prepare(self, device) -> None:
-        if not self.cfg.enabled or not getattr(device, "_hand_added", False):
+    def prepare(self, device, scenario=None) -> None:
+        enabled = self.cfg.enabled
+        if enabled is None:
+            blocks = (scenario.environment, scenario.passivity, scenario.actuation) if scenario else ()
+            enabled = any(getattr(b, "needs_force_sensor", False) for b in blocks)
+        if not enabled or not getattr(device, "_hand_added", False):
             return
         spec = device.spec
         self.n_hand = 0

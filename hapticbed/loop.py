@@ -121,7 +121,7 @@ class Loop:
         self.operator = s.operator.build()
         self.operator.prepare(self.device)
         self.ft = ftsensor.ForceSensor(s.force_sensor)
-        self.ft.prepare(self.device)  # the handle F/T sensor, added before compiling
+        self.ft.prepare(self.device, s)  # the handle F/T sensor, added before compiling
         self.model, self.data = self.device.compile()
         self.period = s.servo_period_s
         self.n_ticks = s.n_ticks

@@ -105,7 +105,7 @@ def test_ft_sensor_reads_the_applied_force():
     applied force exactly (rotated from the moving site frame into the task axes)."""
     s = scenario.load(KWON / "active_weak.toml").with_(
         operator={"type": "force", "profile": [[0.0, 3.0, -5.0], [1.0, 3.0, -5.0]]},
-        environment={"type": "none"}, duration_s=0.05)
+        environment={"type": "none"}, duration_s=0.05, force_sensor={"enabled": True})
     res = Loop(s).run()
     fx, fy = res.channels["ft_x"][1:], res.channels["ft_y"][1:]
     assert np.allclose(fx, 3.0, atol=1e-6) and np.allclose(fy, -5.0, atol=1e-6)
@@ -117,20 +117,27 @@ def test_ft_sensor_excludes_the_hand_mass():
     s = scenario.load(KWON / "active_weak.toml").with_(
         operator={"type": "hand", "stiffness_n_per_m": 0.0, "damping_n_s_per_m": 0.0,
                   "segments": [{"kind": "push", "direction": [0, 1], "force_n": 5.0, "duration_s": 1.0}]},
-        environment={"type": "none"}, duration_s=0.03)
+        environment={"type": "none"}, duration_s=0.03, force_sensor={"enabled": True})
     res = Loop(s).run()
     assert np.allclose(res.hand_force[5:, 1], 5.0)
     fy = res.channels["ft_y"][5:]
     assert np.all((fy > 0.5) & (fy < 4.5))
 
 
+def test_ft_sensor_only_where_used():
+    """Off by default unless a block uses it (it costs physics time); on for the brakes."""
+    assert Loop(scenario.load(KWON / "active_weak.toml")).ft.active is False
+    assert Loop(scenario.load(KWON / "hybrid_weak.toml")).ft.active is True
+    assert Loop(scenario.load(KWON / "friction_active_weak.toml")).ft.active is True
+
+
 def test_ft_sensor_quantised_and_noisy():
     over = {"operator": {"type": "force", "profile": [[0.0, 3.04, -5.0]]},
             "environment": {"type": "none"}, "duration_s": 0.05,
-            "force_sensor": {"resolution_n": 0.1}}
+            "force_sensor": {"enabled": True, "resolution_n": 0.1}}
     res = Loop(scenario.load(KWON / "active_weak.toml").with_(**over)).run()
     assert np.allclose(res.channels["ft_x"][1:], 3.0, atol=1e-12)  # 3.04 -> 3.0
-    over["force_sensor"] = {"noise_std_n": 0.5}
+    over["force_sensor"] = {"enabled": True, "noise_std_n": 0.5}
     a = Loop(scenario.load(KWON / "active_weak.toml").with_(**over)).run().channels["ft_x"]
     b = Loop(scenario.load(KWON / "active_weak.toml").with_(**over)).run().channels["ft_x"]
     assert np.array_equal(a, b)  # seeded

@@ -51,6 +51,10 @@ class FrictionSurfaceParams(Block):
     def _normal(cls, v: tuple[float, ...]) -> tuple[float, ...]:
         return _unit(v)
 
+    @property
+    def needs_force_sensor(self) -> bool:
+        return True
+
     def build(self) -> FrictionSurface:
         return FrictionSurface(self)
 

@@ -86,7 +86,8 @@ class ParticleBrakes:
         self.energy = 0.0
         self.positive_energy = 0.0
         self.rows = None
-        self.ne = -1
+        self.qpos = ctx.device.data.qpos
+        self.frictionloss = m.dof_frictionloss
         self.inv_dt = 1.0 / dt
         self.positive_steps = 0
         self.steps = 0
@@ -111,25 +112,23 @@ class ParticleBrakes:
         """After every physics step: measure the step's brake power, then advance the brake."""
         # 1. the power of the friction rows that acted during the step just taken. Friction
         #    rows follow the equality rows, one per dof with frictionloss > 0, in dof order
-        #    (all dofs of the five-bar have some): their index is found once and checked.
+        #    (every dof of the five-bar has some): found once, re-checked every 128 steps and
+        #    at the end (hot path: a few us per step).
         rows = self.rows
-        if rows is None:
+        if rows is None or not self.steps & 127:
             rows = self.rows = self._find_rows(d)
-        ne = d.ne
-        if ne != self.ne:
-            rows = self.rows = self._find_rows(d)
-        force = d.efc_force.tolist() if rows else ()
-        qpos = d.qpos.tolist()
+        force = d.efc_force
+        qpos = self.qpos.tolist()
         inv_dt, drag, tq, base, prev = self.inv_dt, self.drag_joint, self.torque, self.base, self.prev_q
         for j, a in enumerate(self.qpos_adr):
             q = qpos[a]
             dq = q - prev[j]
             prev[j] = q
-            r = rows[j] if rows else -1
+            r = rows[j]
             if r < 0:
                 continue
             b = drag + tq[j]
-            w = b / (base[j] + b) * force[r] * dq if b > 0 else 0.0
+            w = b / (base[j] + b) * float(force[r]) * dq if b > 0 else 0.0
             self.energy += w
             if w > 0.0:
                 self.positive_energy += w
@@ -141,12 +140,15 @@ class ParticleBrakes:
                 self.power_min = p
         self.steps += 1
         # 2. advance hysteresis + first-order lag and write the next step's friction limit
+        #    (nothing to do once a brake has settled on its command)
         hb, decay = self.half_band, self.decay
-        fl = m.dof_frictionloss
-        cmd, play = self.cmd, self.play
+        cmd, play, fl = self.cmd, self.play, self.frictionloss
         for j, a in enumerate(self.dof):
             c = cmd[j]
             y = play[j]
+            t = tq[j]
+            if c == y and t == y:
+                continue
             if c > y + hb:
                 y = c - hb
             elif c < y - hb:
@@ -154,13 +156,14 @@ class ParticleBrakes:
             if y < 0.0:
                 y = 0.0
             play[j] = y
-            t = y + (tq[j] - y) * decay
+            t = y + (t - y) * decay
+            if abs(t - y) < 1e-9:  # settled to 1e-9 N m: snap (so the check above holds)
+                t = y
             tq[j] = t
             fl[a] = base[j] + drag + t
 
     def _find_rows(self, d: mujoco.MjData) -> list[int]:
         """efc row of each brake dof's friction (-1: none this step)."""
-        self.ne = d.ne
         typ = d.efc_type.tolist()
         ids = d.efc_id.tolist()
         rows = []

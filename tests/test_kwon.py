@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -263,3 +264,37 @@ def test_fme_and_compare_commands(tmp_path):
     assert (tmp_path / "compare_time.png").is_file()
     r = CliRunner().invoke(main, ["compare", str(tmp_path / "missing.toml"), "--out", str(tmp_path / "x")])
     assert r.exit_code == 2 and not (tmp_path / "x").exists()
+
+
+def _random_torque_brake_run(lp, steps: int = 4000, seed: int = 1):
+    """Random motor torques (+-4.44 N m at the shaft) and brake commands (0..10 N m at the
+    joint) changing every 1 ms, the probe after every physics step (measured-facts.md test)."""
+    rng = np.random.default_rng(seed)
+    m, d, b = lp.model, lp.data, lp.allocator.brakes
+    for k in range(steps):
+        if k % 10 == 0:
+            d.ctrl[:2] = rng.uniform(-4.44, 4.44, 2)
+            for j in range(2):
+                b.command(j, float(rng.uniform(0.0, 10.0)))
+        mujoco.mj_step(m, d)
+        b.probe(m, d)
+    return b.metrics()
+
+
+def test_brake_passive_under_random_motor_torque():
+    lp = Loop(scenario.load(KWON / "hybrid_weak.toml").with_(operator={"type": "none"}))
+    met = _random_torque_brake_run(lp)
+    assert met["brake_energy_j"] < 0.0
+    assert met["brake_power_max_w"] <= 1e-4 * abs(met["brake_power_min_w"])
+    assert met["brake_positive_energy_j"] <= 1e-6 * abs(met["brake_energy_j"])
+
+
+def test_brake_probe_catches_the_default_solreffriction():
+    """The check can fail: with MuJoCo's default friction solref (0.02 s) the friction row
+    pushes with the motion under motor torque (measured-facts.md) and the probe sees it."""
+    lp = Loop(scenario.load(KWON / "hybrid_weak.toml").with_(operator={"type": "none"}))
+    for a in lp.device.dof_adr:
+        lp.model.dof_solref[a] = [0.02, 1.0]
+        lp.model.dof_solimp[a, :3] = [0.9, 0.95, 0.001]
+    met = _random_torque_brake_run(lp)
+    assert met["brake_positive_energy_j"] > 1e-3 * abs(met["brake_energy_j"])

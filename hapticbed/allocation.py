@@ -1,8 +1,9 @@
 """Actuation of the Kwon & Song hybrid haptic device: a motor and a particle brake on each
 active joint (`[actuation] type = "hhd"`), in one of the paper's three modes (Sec. 1):
 
-- `mode = "motor"`: the active haptic system. The motors render everything; the brakes are on
-  the axes but not energised (their no-load drag remains, as on the real device).
+- `mode = "motor"`: the active haptic system. The motors render the renderer's force; the
+  brakes are on the axes but not energised (their no-load drag remains, as on the real
+  device); a brake-aware renderer's brake part is dropped and reported.
 - `mode = "motor_brake"`: the hybrid system. Allocation per joint (Sec. 3): the brake engages on
   joint j only when the desired torque opposes that joint's motion; the motor does the rest.
   The joint's motion direction s_j is the sign of the encoder velocity estimate, or, when the
@@ -84,12 +85,17 @@ class HybridAllocator(Allocator):
     def allocate(self, tau: Sequence[float]) -> list[float]:
         mode, brakes = self.mode, self.brakes
         lim, ig = self.limit, self.inv_gear
+        req = self.request
         if mode == "motor":
-            self._dropped = 0.0
+            if req is not None:  # a brake-aware renderer's brake part: nothing renders it
+                jm = self.tick[2]
+                d = sum(abs(sum(jm[i][j] * req[i] for i in range(len(req)))) for j in range(self.n))
+                self._dropped = d
+                self.dropped_sum += d
+                self.desired_sum += d
             return [min(l_, max(-l_, t * g)) for t, g, l_ in zip(tau, ig, lim)]
         _, qd, jm, ft = self.tick
         vth, tth = self.cfg.rest_speed_rad_per_s, self.cfg.rest_torque_n_m
-        req = self.request
         if req is not None:
             tau_b = [sum(jm[i][j] * req[i] for i in range(len(req))) for j in range(self.n)]
         else:

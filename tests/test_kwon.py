@@ -24,10 +24,10 @@ def run(name: str, **over):
 
 @pytest.fixture(scope="module")
 def walls():
-    """The Table 1 runs, shortened (contact at ~0.8 s weak, ~0.13 s strong)."""
+    """The Table 1 runs (the brake ones whole: the brake check covers every step)."""
     out = {}
     for name in ("active_strong", "pocp_strong", "hybrid_weak", "hybrid_strong"):
-        out[name] = run(name, duration_s=1.8 if name.endswith("weak") else 1.2)
+        out[name] = run(name, duration_s=1.2) if name.startswith(("active", "pocp")) else run(name)
     return out
 
 
@@ -51,7 +51,7 @@ def test_brake_power_never_positive_in_wall_scenarios(walls):
 
 @pytest.mark.parametrize("name", ["friction_hybrid_weak", "friction_hybrid_strong"])
 def test_brake_power_never_positive_in_friction_scenarios(name):
-    assert_brake_passive(run(name, duration_s=1.5))
+    assert_brake_passive(run(name))
 
 
 def test_brake_first_order_response_and_limit():
@@ -298,3 +298,27 @@ def test_brake_probe_catches_the_default_solreffriction():
         lp.model.dof_solimp[a, :3] = [0.9, 0.95, 0.001]
     met = _random_torque_brake_run(lp)
     assert met["brake_positive_energy_j"] > 1e-3 * abs(met["brake_energy_j"])
+
+
+@pytest.mark.parametrize("name, sets, what", [
+    ("hybrid_weak.toml", 'actuation={type="motor"}', "actuation.type: expected 'hhd'"),
+    ("hybrid_weak.toml", 'actuation.mode="both"', "actuation.mode: expected"),
+    ("friction_hybrid_weak.toml", 'actuation.mode="motor"', "actuation: expected type 'hhd'"),
+    ("hybrid_weak.toml", "actuation.brake.time_constant_s=-1", "actuation.brake.time_constant_s"),
+    ("pocp_weak.toml", 'passivity.observe="force"', "passivity.observe"),
+])
+def test_bad_kwon_input_is_one_line_exit_2(tmp_path, name, sets, what):
+    from click.testing import CliRunner
+
+    from hapticbed.cli import main
+
+    r = CliRunner().invoke(main, ["run", str(KWON / name), "--set", sets, "--out", str(tmp_path / "o")])
+    assert r.exit_code == 2
+    assert what in r.output and len(r.output.strip().splitlines()) == 1
+    assert not (tmp_path / "o").exists()
+
+
+def test_motor_mode_reports_the_ignored_brake_request():
+    res = run("hybrid_strong", duration_s=0.6, **{"actuation.mode": "motor"})
+    assert res.metrics["unrealised_torque_fraction"] == pytest.approx(1.0)
+    assert res.channels["brake_cmd_q1_n_m"].max() == 0.0

@@ -38,7 +38,7 @@ class PoPcParams(Block):
     max_force_n: float = Field(80.0, gt=0)
     min_speed_m_per_s: float = Field(1e-4, gt=0)
     observe: Literal["command", "motor_model"] = "command"
-    motor_time_constant_s: float = Field(0.007, ge=0)
+    motor_time_constant_s: float | None = Field(None, ge=0)
     saturate_n: float = Field(math.inf, gt=0)
 
     def build(self, inner: Renderer) -> Renderer:
@@ -65,7 +65,8 @@ class PoPc(Renderer):
     is an active port (negative damping ~ K tau_m = 105 N s/m) while E stays >= 0 (a sampled
     spring with the backward-difference v looks dissipative). `observe = "motor_model"`
     observes the force the motors are estimated to apply instead: the controller's own
-    first-order model (time constant `motor_time_constant_s`, exact discretisation, ZOH)
+    first-order model (time constant `motor_time_constant_s`, by default the device's own;
+    exact discretisation, ZOH)
     of everything it has output, PC included, so the observer becomes
         E(n) = E(n-1) - f_m(n).v(n) dT,   f_m(n) = f_m(n-1) + (1 - e^(-dT/tau)) (f_out(n-1) - f_m(n-1)),
     and alpha(n) as above. Channels
@@ -73,12 +74,12 @@ class PoPc(Renderer):
     as in the paper) and `pocp_alpha_n_s_per_m`, plus the inner renderer's own channels."""
 
     def __init__(self, inner: Renderer, max_force_n: float, min_speed_m_per_s: float,
-                 observe: str = "command", motor_time_constant_s: float = 0.0,
+                 observe: str = "command", motor_time_constant_s: float | None = None,
                  saturate_n: float = math.inf) -> None:
         self.inner = inner
         self.sat = float(saturate_n)
         self.model_lag = observe == "motor_model"
-        self.tau_m = float(motor_time_constant_s)
+        self.tau_m = motor_time_constant_s
         self.fmax = float(max_force_n)
         self.vmin = float(min_speed_m_per_s)
         self.channels = ("pocp_energy_j", "pocp_alpha_n_s_per_m", *inner.channels)
@@ -91,7 +92,10 @@ class PoPc(Renderer):
         self.prev_diss = 0.0  # alpha(n-1) |v(n-1)|^2
         self.f_model = [0.0] * ctx.device.n_task  # modelled motor force (observe="motor_model")
         self.f_prev = list(self.f_model)  # last output
-        self.gain = 1.0 - math.exp(-ctx.period_s / self.tau_m) if self.tau_m > 0 else 1.0
+        tau = self.tau_m  # unset: the device's own motor time constant
+        if tau is None:
+            tau = float(getattr(ctx.scenario.device, "motor_time_constant_s", 0.0) or 0.0)
+        self.gain = 1.0 - math.exp(-ctx.period_s / tau) if tau > 0 else 1.0
 
     def force(self, t: float, x: Sequence[float], v: Sequence[float]) -> list[float]:
         f = self.inner.force(t, x, v)

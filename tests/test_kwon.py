@@ -200,12 +200,26 @@ def test_pocp_takes_energy_out_of_the_oscillating_active_wall(walls):
     assert p["max_penetration_m"] < a["max_penetration_m"]
 
 
+def test_table1_with_a_fast_torque_loop():
+    """Kwon & Song's Table 1 picture at high contact velocity, with a 1 ms motor torque lag
+    (a current-controlled motor; the 7 ms of the paper is likely the Maxon mechanical time
+    constant, which is no torque lag): the active wall bounces more than once, PO/PC bounces
+    at most once, both settle, PO/PC faster and with less energy delivered."""
+    over = {"device.motor_time_constant_s": 0.001}
+    a = run("active_strong", **over).metrics
+    p = run("pocp_strong", **over).metrics
+    assert a["bounces"] > 1
+    assert p["bounces"] <= 1 and p["stable"] and p["settling_time_s"] is not None
+    assert a["settling_time_s"] is None or p["settling_time_s"] < a["settling_time_s"]
+    assert p["energy_delivered_j"] < a["energy_delivered_j"]
+
+
 def test_pocp_stops_a_sampling_limit_cycle():
     """Where PO/PC's assumption holds (actuator lag << sample period): a 30 N/mm wall at
     500 Hz with an ideal motor limit-cycles from the zero-order hold alone; with PO/PC it
     bounces at most once and is stable, and its observed energy does not stay negative."""
     over = {"device.motor_time_constant_s": 0.0, "environment.stiffness_n_per_m": 30000.0,
-            "passivity.motor_time_constant_s": 0.0, "duration_s": 1.5, "servo.rate_hz": 500.0,
+            "duration_s": 1.5, "servo.rate_hz": 500.0,
             "operator.stiffness_n_per_m": 100.0, "operator.damping_n_s_per_m": 7.0}  # a loose grip
     on = run("pocp_weak", **over)
     off = run("pocp_weak", **{**over, "passivity": {"type": "none"}})

@@ -127,7 +127,8 @@ def test_ft_sensor_excludes_the_hand_mass():
 
 def test_ft_sensor_only_where_used():
     """Off by default unless a block uses it (it costs physics time); on for the brakes."""
-    assert Loop(scenario.load(KWON / "active_weak.toml")).ft.active is False
+    s = scenario.load(KWON / "active_weak.toml").with_(**{"force_sensor": {}})
+    assert Loop(s).ft.active is False
     assert Loop(scenario.load(KWON / "hybrid_weak.toml")).ft.active is True
     assert Loop(scenario.load(KWON / "friction_active_weak.toml")).ft.active is True
 

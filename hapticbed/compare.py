@@ -124,6 +124,47 @@ def plots(results, out: Path, stem: str, window_s: tuple[float, float] = (-0.1, 
     return paths
 
 
+def friction_plot(results, out: Path, stem: str) -> Path | None:
+    """Kwon & Song Figs. 11-12 style for runs with a friction display: per run, the slide
+    (tangential displacement), the normal load, the computed friction and the tangential
+    force the F/T measures vs time, and the friction vs the tangential displacement."""
+    runs = [r for r in results if "friction_n" in r.channels and _ft(r) is not None]
+    if not runs:
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(4, len(runs), figsize=(3.2 * len(runs) + 1, 9), squeeze=False)
+    for c, r in enumerate(runs):
+        g = r.renderer.geometry()
+        n = np.asarray(g[0]["normal"])
+        t1 = np.array([-n[1], n[0]]) if n.size == 2 else np.eye(n.size)[0]
+        xt = (r.x_true @ t1 - r.x_true[0] @ t1) * 1e3
+        ft = _ft(r)
+        measured = ft @ t1  # the hand's pull along the slide (= friction + drag when sliding)
+        computed = -r.channels["friction_n"]  # friction opposes the slide: plotted > 0
+        axes[0][c].plot(r.t, xt, lw=1)
+        axes[1][c].plot(r.t, r.channels["normal_load_n"], lw=1)
+        axes[2][c].plot(r.t, measured, lw=1, label="hand pull (F/T)")
+        axes[2][c].plot(r.t, computed, lw=1, label="computed")
+        axes[3][c].plot(xt, measured, lw=0.8)
+        axes[0][c].set_title(r.scenario.name, fontsize=9)
+        axes[2][c].set_xlabel("time (s)")
+        axes[3][c].set_xlabel("tangential displacement (mm)")
+        for ax in axes[:, c]:
+            ax.grid(alpha=0.3)
+    axes[2][0].legend(fontsize=7)
+    for row, lab in enumerate(("slide (mm)", "normal load (N)", "friction (N)", "friction (N)")):
+        axes[row][0].set_ylabel(lab)
+    path = out / f"{stem}_friction.png"
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def recording(results, path: Path) -> Path:
     """One .rrd with every run's series under /runs/<name>/ (batched send_columns)."""
     import rerun as rr
@@ -169,7 +210,8 @@ def compare_command(scenario_files: tuple[str, ...], out_dir: str, stem: str,
     click.echo(table(results))
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    for p in plots(results, out, stem):
-        click.echo(f"wrote {p}")
+    for p in [*plots(results, out, stem), friction_plot(results, out, stem)]:
+        if p is not None:
+            click.echo(f"wrote {p}")
     if not no_record:
         click.echo(f"wrote {recording(results, out / f'{stem}.rrd')}")

@@ -14,8 +14,8 @@ active joint (`[actuation] type = "hhd"`), in one of the paper's three modes (Se
     Brake j is commanded |tau_b,j| (tau_b = J^T brake_force) when tau_b,j s_j < 0, else 0,
     and that part is dropped (reported).
   * Any other renderer: when tau_j s_j < 0 brake j is commanded |tau_j| and the motor gives
-    tau_j + s_j T_b,j (the part the lagging brake does not yet deliver), never pushing with the
-    motion; otherwise the motor gives tau_j.
+    tau_j + s_j T_b,j (the part the lagging brake, drag included, does not yet deliver),
+    never pushing with the motion; otherwise the motor gives tau_j.
 - `mode = "brake"`: the brake-only (passive) system: motors off; the opposing part of the
   desired torque (motor + brake parts) goes to the brakes, the rest is dropped.
 
@@ -133,7 +133,7 @@ class HybridAllocator(Allocator):
                 m = tm
             elif tm * s < 0.0:  # desired torque opposes the motion: brake it, motor the rest
                 brakes.command(j, -tm * s)
-                m = tm + s * brakes.torque[j]
+                m = tm + s * brakes.estimate(j)  # (its drag included)
                 if m * s > 0.0:  # the lagging brake already gives more: the motor never pushes
                     m = 0.0
             else:

@@ -45,7 +45,6 @@ class BrakeParams(Block):
     decoded in ../shared/seeds/README.md (40 N m max is a guess between 4 and 40; 0.8 N m
     no-load drag; 50 ms time constant), 5:1 pulleys to the joint."""
 
-    type: str = "particle"
     max_torque_n_m: float = Field(40.0, gt=0)
     drag_n_m: float = Field(0.8, ge=0)
     time_constant_s: float = Field(0.05, ge=0)
@@ -185,8 +184,3 @@ class ParticleBrakes:
             "brake_positive_power_steps": self.positive_steps,
             "physics_steps": self.steps,
         }
-
-    def restore(self) -> None:
-        """Put the model's friction back (the model is shared by every MjData)."""
-        for j, a in enumerate(self.dof):
-            self.model.dof_frictionloss[a] = self.base[j]

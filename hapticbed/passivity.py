@@ -143,8 +143,7 @@ class PoPc(Renderer):
     def geometry(self):
         return self.inner.geometry()
 
-    def __getattr__(self, name: str):
-        # blocks that look for renderer extras (e.g. `metrics`) see the inner renderer's
-        if name == "inner":
-            raise AttributeError(name)
-        return getattr(self.inner, name)
+    def metrics(self) -> dict:
+        """The inner renderer's metrics, if it has any."""
+        inner = getattr(self.inner, "metrics", None)
+        return inner() if inner is not None else {}

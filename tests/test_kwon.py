@@ -337,3 +337,14 @@ def test_motor_mode_reports_the_ignored_brake_request():
     res = run("hybrid_strong", duration_s=0.6, **{"actuation.mode": "motor"})
     assert res.metrics["unrealised_torque_fraction"] == pytest.approx(1.0)
     assert res.channels["brake_cmd_q1_n_m"].max() == 0.0
+
+
+def test_generic_motor_brake_split_on_the_spring_wall():
+    """Any renderer under mode motor_brake: the brakes take the torque that opposes the
+    motion (entering the wall), the motors the rest. The spring wall that limit-cycles with
+    motors alone is then stable, never bounces, and the brake stays passive."""
+    res = run("active_strong", duration_s=1.2, actuation={"type": "hhd", "mode": "motor_brake"})
+    m = res.metrics
+    assert m["bounces"] == 0 and m["stable"]
+    assert res.channels["brake_cmd_q1_n_m"].max() > 0.0
+    assert_brake_passive(res)

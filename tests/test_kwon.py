@@ -348,3 +348,11 @@ def test_generic_motor_brake_split_on_the_spring_wall():
     assert m["bounces"] == 0 and m["stable"]
     assert res.channels["brake_cmd_q1_n_m"].max() > 0.0
     assert_brake_passive(res)
+
+
+def test_brake_runs_are_deterministic():
+    over = {"duration_s": 0.5, "force_sensor.noise_std_n": 0.2}
+    a, b = run("hybrid_strong", **over), run("hybrid_strong", **over)
+    assert np.array_equal(a.qpos, b.qpos)
+    assert np.array_equal(a.channels["brake_torque_q1_n_m"], b.channels["brake_torque_q1_n_m"])
+    assert a.metrics == b.metrics

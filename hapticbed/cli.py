@@ -144,8 +144,11 @@ def bench(duration_s: float, repeat: int) -> None:
     click.echo(b.report(b.run(duration_s, repeat)))
 
 
-main.add_command(__import__("hapticbed.analysis.fme", fromlist=["fme_command"]).fme_command)
-main.add_command(__import__("hapticbed.compare", fromlist=["compare_command"]).compare_command)
+from hapticbed.analysis.fme import fme_command  # noqa: E402  (issue 3: Kwon & Song FME)
+from hapticbed.compare import compare_command  # noqa: E402  (issue 3: side-by-side runs)
+
+main.add_command(fme_command)
+main.add_command(compare_command)
 
 if __name__ == "__main__":
     main()

@@ -26,7 +26,10 @@ velocity the step ends with. Every physics step a probe measures the brake's pow
     P = (share of the row that is the brake) x f_row x q'_after
 (f_row: the row's generalized force, q'_after: the velocity it acted on, i.e. the joint's
 displacement over the step / dt) and records its maximum and the brake's cumulative work; the
-run's metrics carry `brake_power_max_w` and `brake_energy_j` (<= 0: dissipated).
+run's metrics carry `brake_power_max_w` and `brake_energy_j` (<= 0: dissipated). What is
+left positive is the soft row's residual: with implicitfast (whose velocity-derivative terms
+the friction solve does not see) a few steps per thousand reach ~1e-5 W, ~1e-7 of the
+dissipated work; with Euler ~1e-10 (tests/test_kwon.py states the tolerance).
 `frictionloss` is a model field shared by every MjData of the model: one brake state per model.
 """
 

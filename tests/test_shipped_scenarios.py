@@ -37,7 +37,7 @@ def test_runs(path, tmp_path):
     period = round(1.0 / (sc["servo"]["rate_hz"] * sc["physics"]["timestep_s"])) * sc["physics"]["timestep_s"]
     # all the ticks ran (unless the scenario diverged, which is a result, reported as such)
     assert doc["servo_ticks"] == round(0.04 / period) or doc["metrics"]["diverged"] is True
-    assert set(doc["metrics"]) == set(metrics.NAMES)
+    assert set(metrics.NAMES) <= set(doc["metrics"])  # blocks (e.g. brakes) add their own
     rrd = out / f"{path.stem}.rrd"
     assert rrd.exists() == sc["record"]["enabled"]
     assert not rrd.exists() or rrd.stat().st_size > 0

@@ -1,0 +1,217 @@
+"""`hapticbed compare SCENARIO...`: run several scenarios and put them side by side.
+
+Prints a table (bounces, max penetration, steady-state error, transient time, peak force,
+energy delivered, stable, and the brake's passivity check when a brake is used), writes overlay
+PNGs in the paper's style (position, velocity and force vs time from the first contact; force
+vs position) and one Rerun recording holding every run (each under /runs/<name>/...). The
+Kwon & Song Table 1 comparison is `hapticbed compare scenarios/kwon/{active,pocp,hybrid}_{weak,strong}.toml`.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import click
+import numpy as np
+
+ROWS = (
+    ("bounces", "bounces", 1.0, "{:.0f}"),
+    ("max penetration (mm)", "max_penetration_m", 1e3, "{:.2f}"),
+    ("steady-state error (mm)", "steady_state_error_m", 1e3, "{:.2f}"),
+    ("transient time (s)", "settling_time_s", 1.0, "{:.3f}"),
+    ("peak motor force (N)", "peak_force_n", 1.0, "{:.1f}"),
+    ("energy delivered (J)", "energy_delivered_j", 1.0, "{:.3f}"),
+    ("limit cycle amplitude (mm)", "limit_cycle_amplitude_m", 1e3, "{:.2f}"),
+    ("stable", "stable", None, None),
+    ("brake power max (W)", "brake_power_max_w", 1.0, "{:.2e}"),
+    ("brake energy (J)", "brake_energy_j", 1.0, "{:.3f}"),
+)
+
+
+def _cell(v, scale, fmt) -> str:
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "-"
+    if isinstance(v, bool) or scale is None:
+        return "yes" if v else "no"
+    return fmt.format(v * scale)
+
+
+def table(results) -> str:
+    names = [r.scenario.name for r in results]
+    w0 = max(len(r[0]) for r in ROWS)
+    w = max(12, *(len(n) for n in names))
+    lines = [f"{'':<{w0}}  " + "  ".join(f"{n:>{w}}" for n in names)]
+    speeds = []
+    for r in results:
+        t, d, vn, fn = _contact_series(r)
+        i = np.flatnonzero(d > 0)
+        speeds.append(f"{vn[i[0]]:.0f}" if i.size else "-")
+    lines.append(f"{'contact speed (mm/s)':<{w0}}  " + "  ".join(f"{c:>{w}}" for c in speeds))
+    felt = []
+    for r in results:
+        ft = _ft(r)
+        felt.append(f"{np.linalg.norm(ft, axis=1).max():.1f}" if ft is not None else "-")
+    lines.append(f"{'peak hand force, F/T (N)':<{w0}}  " + "  ".join(f"{c:>{w}}" for c in felt))
+    for label, key, scale, fmt in ROWS:
+        lines.append(f"{label:<{w0}}  " + "  ".join(
+            f"{_cell(r.metrics.get(key), scale, fmt):>{w}}" for r in results))
+    return "\n".join(lines)
+
+
+def _contact_series(r):
+    """Time from first contact, depth (mm), speed into the wall (mm/s), and the force the
+    operator feels: the handle F/T reading along the wall normal when there is one (it
+    includes the brakes' share, like the paper's measured force), else the motors' force."""
+    depth = r.depth
+    t = r.t
+    ft = _ft(r)
+    if depth is None:
+        x = r.x_true[:, -1]
+        f = ft[:, -1] if ft is not None else r.f_applied[:, -1]
+        return t, x * 1e3, r.v_true[:, -1] * 1e3, f
+    inside = np.flatnonzero(depth > 0)
+    t0 = t[inside[0]] if inside.size else 0.0
+    g = r.renderer.geometry()
+    n = np.asarray(g[0]["normal"]) if g else np.eye(r.device.n_task)[-1]
+    vn = -(r.v_true @ n)  # speed into the wall
+    fn = -(ft @ n) if ft is not None else r.f_applied @ n  # along the outward normal
+    return t - t0, depth * 1e3, vn * 1e3, fn
+
+
+def _ft(r) -> np.ndarray | None:
+    names = [f"ft_{a}" for a in "xyz"[: r.device.n_task]]
+    if not all(k in r.channels for k in names):
+        return None
+    return np.stack([r.channels[k] for k in names], axis=1)
+
+
+def plots(results, out: Path, stem: str, window_s: tuple[float, float] = (-0.1, 0.8)) -> list[Path]:
+    """Paper style (Kwon & Song Figs. 8-9): one column per run, position / velocity / force
+    vs time from the first contact, plus force vs position of every run overlaid."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ncol = len(results)
+    fig, axes = plt.subplots(3, ncol, figsize=(2.6 * ncol + 1, 7), sharex=True, squeeze=False)
+    fig2, ax2 = plt.subplots(figsize=(6, 5))
+    for c, r in enumerate(results):
+        t, d, vn, fn = _contact_series(r)
+        sel = (t >= window_s[0]) & (t <= window_s[1])
+        for row, y in enumerate((d, vn, fn)):
+            ax = axes[row][c]
+            ax.plot(t[sel], y[sel], lw=1)
+            ax.grid(alpha=0.3)
+            ax.axvline(0.0, color="k", lw=0.5)
+        axes[0][c].set_title(r.scenario.name, fontsize=9)
+        axes[-1][c].set_xlabel("time from contact (s)")
+        ax2.plot(d, fn, lw=0.8, label=r.scenario.name)
+    for row, lab in enumerate(("penetration (mm)", "velocity into wall (mm/s)", "force felt (N)")):
+        axes[row][0].set_ylabel(lab)
+    ax2.set_xlabel("penetration (mm)")
+    ax2.set_ylabel("force felt (N)")
+    ax2.grid(alpha=0.3)
+    ax2.legend(fontsize=7)
+    paths = [out / f"{stem}_time.png", out / f"{stem}_force_position.png"]
+    fig.tight_layout()
+    fig.savefig(paths[0], dpi=110)
+    fig2.tight_layout()
+    fig2.savefig(paths[1], dpi=110)
+    plt.close(fig)
+    plt.close(fig2)
+    return paths
+
+
+def friction_plot(results, out: Path, stem: str) -> Path | None:
+    """Kwon & Song Figs. 11-12 style for runs with a friction display: per run, the slide
+    (tangential displacement), the normal load, the computed friction and the tangential
+    force the F/T measures vs time, and the friction vs the tangential displacement."""
+    runs = [r for r in results if "friction_n" in r.channels and _ft(r) is not None]
+    if not runs:
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(4, len(runs), figsize=(3.2 * len(runs) + 1, 9), squeeze=False)
+    for c, r in enumerate(runs):
+        g = r.renderer.geometry()
+        n = np.asarray(g[0]["normal"])
+        t1 = np.array([-n[1], n[0]]) if n.size == 2 else np.eye(n.size)[0]
+        xt = (r.x_true @ t1 - r.x_true[0] @ t1) * 1e3
+        ft = _ft(r)
+        measured = ft @ t1  # the hand's pull along the slide (= friction + drag when sliding)
+        computed = -r.channels["friction_n"]  # friction opposes the slide: plotted > 0
+        axes[0][c].plot(r.t, xt, lw=1)
+        axes[1][c].plot(r.t, r.channels["normal_load_n"], lw=1)
+        axes[2][c].plot(r.t, measured, lw=1, label="hand pull (F/T)")
+        axes[2][c].plot(r.t, computed, lw=1, label="computed")
+        axes[3][c].plot(xt, measured, lw=0.8)
+        axes[0][c].set_title(r.scenario.name, fontsize=9)
+        axes[2][c].set_xlabel("time (s)")
+        axes[3][c].set_xlabel("tangential displacement (mm)")
+        for ax in axes[:, c]:
+            ax.grid(alpha=0.3)
+    axes[2][0].legend(fontsize=7)
+    for row, lab in enumerate(("slide (mm)", "normal load (N)", "friction (N)", "friction (N)")):
+        axes[row][0].set_ylabel(lab)
+    path = out / f"{stem}_friction.png"
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def recording(results, path: Path) -> Path:
+    """One .rrd with every run's series under /runs/<name>/ (batched send_columns)."""
+    import rerun as rr
+
+    tmp = path.with_suffix(".rrd.part")
+    rec = rr.RecordingStream("hapticbed", recording_id="compare-" + "-".join(
+        r.scenario.name for r in results), send_properties=False)
+    rec.save(str(tmp))
+    for r in results:
+        times = rr.TimeColumn("sim", duration=r.t)
+        t, d, vn, fn = _contact_series(r)
+        base = f"/runs/{r.scenario.name}"
+        for name, y in (("penetration_mm", d), ("velocity_mm_per_s", vn), ("force_n", fn),
+                        ("energy_j", r.device_energy_j)):
+            rr.send_columns(f"{base}/{name}", indexes=[times],
+                            columns=rr.Scalars.columns(scalars=np.asarray(y, dtype=float)),
+                            recording=rec)
+        for name, y in r.channels.items():
+            rr.send_columns(f"{base}/channels/{name}", indexes=[times],
+                            columns=rr.Scalars.columns(scalars=y), recording=rec)
+    rec.flush()
+    rec.disconnect()
+    tmp.replace(path)
+    return path
+
+
+@click.command(name="compare")
+@click.argument("scenario_files", nargs=-1, required=True, type=click.Path(dir_okay=False))
+@click.option("--out", "out_dir", default="runs", show_default=True, type=click.Path(file_okay=False))
+@click.option("--name", "stem", default="compare", show_default=True, help="Stem of the output files.")
+@click.option("--set", "sets", multiple=True, metavar="KEY=VALUE", help="Override in every scenario.")
+@click.option("--no-record", is_flag=True, help="Skip the .rrd.")
+def compare_command(scenario_files: tuple[str, ...], out_dir: str, stem: str,
+                    sets: tuple[str, ...], no_record: bool) -> None:
+    """Run SCENARIO_FILES and compare them: table, overlay PNGs, one Rerun recording."""
+    from hapticbed.cli import prepare
+
+    loops = [prepare(f, sets)[1] for f in scenario_files]  # all validated before any run
+    results = []
+    for lp in loops:
+        results.append(lp.run())
+        click.echo(f"ran {lp.scenario.name}", err=True)
+    click.echo(table(results))
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    for p in [*plots(results, out, stem), friction_plot(results, out, stem)]:
+        if p is not None:
+            click.echo(f"wrote {p}")
+    if not no_record:
+        click.echo(f"wrote {recording(results, out / f'{stem}.rrd')}")

@@ -1,0 +1,120 @@
+"""Force/torque sensor at the handle (Kwon & Song Fig. 4: "the force that a user exerts or
+feels is measured by the force/torque sensor installed at the end-effector").
+
+What a sensor between the grip and the linkage reads: the force the operator's hand applies to
+the handle, F_ft = F_h - m_h a (the hand impedance's force, less what accelerates the hand's
+own mass, which sits on the operator's side of the sensor). Made of MuJoCo sensors:
+`actuatorfrc` on each of the hand's actuators (spring-damper and push, devices.base.add_hand)
+gives F_h per task axis; a `force` sensor on a site of the hand body (welded to the handle)
+gives the force the handle exerts on the hand mass, m_h a (site frame, rotated into the world
+here). MuJoCo's `force` sensor alone cannot do it: actuator forces enter as generalized
+forces, not as body forces, so the hand's force never appears in the body's cfrc_int.
+As configured, seeded Gaussian noise is added and the result quantised (mid-tread, like the
+encoders). Read once per servo tick, before the renderer (the sensordata of the tick's last
+physics step), offered to every block through `ctx.tick[3]` (N, task axes) and recorded as
+the channels `ft_<axis>`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+AXES = ("x", "y", "z")
+
+
+class ForceSensorParams(BaseModel):
+    """`[force_sensor]`. `enabled` unset: on when a block of the scenario uses it (its params
+    have `needs_force_sensor` true: the hhd brake logic, the friction surface) and the
+    operator is a hand; it costs ~10-20 % of the physics (MuJoCo's force sensors need
+    mj_rnePostConstraint on every step) and ~4 us per tick. `resolution_n` 0 = ideal;
+    `noise_std_n` Gaussian noise per axis, N."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    enabled: bool | None = None
+    resolution_n: float = Field(0.0, ge=0)
+    noise_std_n: float = Field(0.0, ge=0)
+
+
+class ForceSensor:
+    """Build with the scenario's params; `prepare(device)` before the model is compiled,
+    `reset(ctx, seed)` after; then `read(k)` each tick."""
+
+    def __init__(self, cfg: ForceSensorParams) -> None:
+        self.cfg = cfg
+        self.active = False
+        self.channels: tuple[str, ...] = ()
+        self.values: list[float] = []
+
+    def prepare(self, device, scenario=None) -> None:
+        enabled = self.cfg.enabled
+        if enabled is None:
+            blocks = (scenario.environment, scenario.passivity, scenario.actuation) if scenario else ()
+            enabled = any(getattr(b, "needs_force_sensor", False) for b in blocks)
+        if not enabled or not getattr(device, "_hand_added", False):
+            return
+        spec = device.spec
+        self.n_hand = 0
+        for i in range(device.n_task):
+            for kind in ("hand_spring", "hand_force"):
+                spec.add_sensor(name=f"ft_{kind}{i}", type=mujoco.mjtSensor.mjSENS_ACTUATORFRC,
+                                objtype=mujoco.mjtObj.mjOBJ_ACTUATOR, objname=f"{kind}{i}")
+        self.has_mass = False
+        for b in spec.bodies:
+            if b.name == "hand":
+                b.add_site(name="ft", pos=[0.0, 0.0, 0.0], size=[0.004, 0, 0])
+                spec.add_sensor(name="handle_ft", type=mujoco.mjtSensor.mjSENS_FORCE,
+                                objtype=mujoco.mjtObj.mjOBJ_SITE, objname="ft")
+                self.has_mass = True
+        self.active = True
+
+    def reset(self, ctx, seed: int) -> None:
+        dev = ctx.device
+        n = dev.n_task
+        self.zero = [0.0] * n
+        self.values = self.zero
+        self.channels = tuple(f"ft_{AXES[i]}" for i in range(n)) if self.active else ()
+        if not self.active:
+            return
+        m, d = dev.model, dev.data
+        self.data = d
+        self.act_adr = [(int(m.sensor_adr[m.sensor(f"ft_hand_spring{i}").id]),
+                         int(m.sensor_adr[m.sensor(f"ft_hand_force{i}").id])) for i in range(n)]
+        if self.has_mass:
+            self.adr = int(m.sensor_adr[m.sensor("handle_ft").id])
+            self.site = int(m.site("ft").id)
+        self.axes = [tuple(float(c) for c in a) for a in dev.task_axes]
+        self.sign = 1.0
+        self.res = self.cfg.resolution_n
+        self.inv = 1.0 / self.res if self.res > 0 else 0.0
+        sd = self.cfg.noise_std_n
+        rng = np.random.default_rng([seed, 3])  # own stream: the encoders' noise is unchanged
+        self.noise = rng.normal(0.0, sd, size=(ctx.n_ticks + 1, n)).tolist() if sd > 0 else None
+
+    def read(self, k: int) -> list[float]:
+        """Force the operator applies to the handle, task axes, N (as the controller sees it)."""
+        if not self.active:
+            return self.zero
+        d = self.data
+        sd = d.sensordata.tolist()
+        out = [sd[a] + sd[b] for a, b in self.act_adr]
+        if self.has_mass:
+            a = self.adr
+            f0, f1, f2 = sd[a], sd[a + 1], sd[a + 2]
+            r = d.site_xmat[self.site].tolist()
+            # handle -> hand force (m_h a) in the world; the operator's force on the handle is
+            # the hand's force less it
+            w = (r[0] * f0 + r[1] * f1 + r[2] * f2, r[3] * f0 + r[4] * f1 + r[5] * f2,
+                 r[6] * f0 + r[7] * f1 + r[8] * f2)
+            out = [o - self.sign * (ax[0] * w[0] + ax[1] * w[1] + ax[2] * w[2])
+                   for o, ax in zip(out, self.axes)]
+        if self.noise is not None:
+            out = [o + e for o, e in zip(out, self.noise[k])]
+        if self.res:
+            floor, res, inv = math.floor, self.res, self.inv
+            out = [res * floor(o * inv + 0.5) for o in out]
+        self.values = out
+        return out

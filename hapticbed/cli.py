@@ -144,5 +144,9 @@ def bench(duration_s: float, repeat: int) -> None:
     click.echo(b.report(b.run(duration_s, repeat)))
 
 
+from hapticbed.cli_check import check  # noqa: E402
+
+main.add_command(check)
+
 if __name__ == "__main__":
     main()

@@ -24,6 +24,7 @@ from pydantic import (
 )
 
 import hapticbed.blocks  # noqa: F401  (registers the built-in blocks)
+from hapticbed import expect
 from hapticbed.registry import BLOCKS, Block, BlockError, describe
 
 
@@ -97,12 +98,34 @@ class Scenario(_Strict):
     operator: SerializeAsAny[Block] = {"type": "none"}  # type: ignore[assignment]
     metrics: Metrics = Metrics()
     record: Record = Record()
+    expect: dict[str, bool | int | float | str] = {}
+    """Bounds on the run's metrics (hapticbed.expect), kept as written so the scenario
+    round-trips through to_dict(); parsed by `expectations`."""
 
     @field_validator("device", "estimator", "environment", "passivity", "actuation", "operator",
                      mode="before")
     @classmethod
     def _block(cls, value: Any, info: ValidationInfo) -> Block:
         return BLOCKS[info.field_name].validate(value)
+
+    @field_validator("expect", mode="before")
+    @classmethod
+    def _expect(cls, value: Any) -> Any:
+        if not isinstance(value, dict):
+            raise BlockError("expect", f"expected a table of metric bounds, got {value!r}")
+        for key, raw in value.items():
+            try:
+                expect.parse(key, raw)
+            except KeyError as exc:
+                raise BlockError(f"expect.{key}", exc.args[0]) from None
+            except ValueError as exc:
+                raise BlockError(f"expect.{key}", f"expected {exc}") from None
+        return value
+
+    @property
+    def expectations(self) -> dict[str, expect.Expectation]:
+        """The `[expect]` table parsed (validated at load)."""
+        return {k: expect.parse(k, v) for k, v in self.expect.items()}
 
     @model_validator(mode="after")
     def _consistent(self) -> Scenario:

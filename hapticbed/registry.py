@@ -10,6 +10,23 @@ registered blocks, never import paths or callables.
 Third-party packages add blocks through entry points, one group per kind
 (``hapticbed.renderers``, ``hapticbed.estimators``, ...): each entry point loads a Block
 subclass, registered under its `type` literal.
+
+The six kinds, what `build` receives and the protocol of what it returns:
+
+    section       group                   build(...) ->  object's protocol (base class)
+    [device]      hapticbed.devices       (physics) ->   devices.base.Device: fk, jacobian, kinematics,
+                  (keyed by `model`)                     joint_torque, motors, sensed_joints, task_axes
+    [estimator]   hapticbed.estimators    (period_s, resolution, noise_std) -> estimation.Estimator:
+                                                         reset(y0), update(y) -> velocity
+    [environment] hapticbed.renderers     () ->          rendering.Renderer: reset(ctx),
+                                                         force(t, x, v) -> f; depth(x), geometry()
+    [passivity]   hapticbed.passivity     (inner) ->     a Renderer wrapping the environment's
+    [actuation]   hapticbed.allocators    (device) ->    actuation.Allocator: reset(ctx),
+                                                         allocate(tau) -> motor commands
+    [operator]    hapticbed.operators     () ->          operator.Operator: prepare(device),
+                                                         reset(ctx), rows[k] for the hand's actuators
+
+Per-tick methods take and return Python floats/lists (the loop is scalar Python; see loop.py).
 """
 
 from __future__ import annotations

@@ -147,6 +147,10 @@ def bench(duration_s: float, repeat: int) -> None:
 from hapticbed.cli_check import check  # noqa: E402
 
 main.add_command(check)
+from hapticbed.cli_logs import inspect, rerun  # noqa: E402
+
+main.add_command(inspect)
+main.add_command(rerun)
 
 if __name__ == "__main__":
     main()

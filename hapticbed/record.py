@@ -13,7 +13,9 @@ Entity layout (timeline `sim`, a duration in seconds):
     /contact/depth                       m (> 0 inside the environment)
     /channels/<name>                     renderer-specific signals (e.g. PO/PC energy)
     /world/...                           bodies (transforms per frame), wall, force arrow
-    /meta/scenario, /meta/versions, /meta/metrics   text documents
+    /meta/scenario, /meta/versions, /meta/metrics, /meta/run   text documents (JSON)
+    /raw/<field>, /raw/channels/<name>   the Result's arrays, float64, one row per tick
+                                         (what `hapticbed inspect` rebuilds the metrics from)
 """
 
 from __future__ import annotations
@@ -140,14 +142,47 @@ def _environment(rec, res) -> None:
                            colors=[[200, 80, 60, 90]], fill_mode="solid"), static=True)
 
 
+RAW_FIELDS = ("q_meas", "x_meas", "v_est", "f_cmd", "tau_cmd", "u_cmd", "u_applied",
+              "qpos", "qvel", "actuator_force")
+"""Result arrays recorded bit-exact (float64, one row of width n per tick) under /raw/<field>,
+so that a Result, and so its metrics, can be rebuilt from the recording alone (hapticbed.logs)."""
+
+
+def _raw(rec, res, times) -> None:
+    for name in RAW_FIELDS:
+        arr = np.asarray(getattr(res, name), dtype=np.float64)
+        if arr.shape[1] == 0:
+            continue
+        rr.send_columns(f"/raw/{name}", indexes=[times],
+                        columns=rr.Scalars.columns(scalars=arr).partition([arr.shape[1]] * arr.shape[0]),
+                        recording=rec)
+    for name, values in res.channels.items():
+        _series(rec, f"/raw/channels/{name}", times, np.asarray(values, dtype=np.float64))
+    run = {"servo_ticks": int(len(res.t)), "diverged_at_s": res.diverged_at_s,
+           "wall_time_s": res.wall_time_s, "raw_fields": list(RAW_FIELDS),
+           "raw_widths": {n: int(np.shape(getattr(res, n))[1]) for n in RAW_FIELDS},
+           "channels": list(res.channels)}
+    rec.log("/meta/run", rr.TextDocument(json.dumps(run), media_type="text/plain"), static=True)
+
+
 def write(res, path: str | Path) -> Path:
     """Write `res` as a Rerun .rrd file at `path` (atomically: a temp file, then rename)."""
     path = Path(path)
     tmp = path.with_suffix(".rrd.part")
     s = res.scenario
-    dev = res.device
     rec = rr.RecordingStream("hapticbed", recording_id=f"{s.name}-seed{s.seed}", send_properties=False)
     rec.save(str(tmp))
+    log(res, rec)
+    rec.flush()
+    rec.disconnect()
+    tmp.replace(path)
+    return path
+
+
+def log(res, rec: rr.RecordingStream) -> None:
+    """Log everything about `res` into an open recording stream (a file, a viewer, a notebook)."""
+    s = res.scenario
+    dev = res.device
     rec.send_recording_name(s.name)
     rec.log("/meta/scenario", rr.TextDocument(json.dumps(s.to_dict(), indent=2), media_type="text/plain"), static=True)
     rec.log("/meta/versions", rr.TextDocument(json.dumps(versions()), media_type="text/plain"), static=True)
@@ -174,10 +209,7 @@ def write(res, path: str | Path) -> Path:
         _series(rec, f"/channels/{name}", times, values)
     if res.channels:
         roots.append("channels")
+    _raw(rec, res, times)
     _environment(rec, res)
     _bodies(rec, res, s.record.bodies_hz)
     rec.send_blueprint(blueprint(roots))
-    rec.flush()
-    rec.disconnect()
-    tmp.replace(path)
-    return path

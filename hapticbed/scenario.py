@@ -201,6 +201,11 @@ def _validate(data: dict[str, Any], source: str) -> Scenario:
         raise ScenarioError(f"{source}: {loc}: {describe(err)}{tail}") from None
 
 
+def from_dict(data: dict[str, Any], source: str = "<dict>") -> Scenario:
+    """Validate plain scenario data (e.g. the JSON a recording stores) into a Scenario."""
+    return _validate(copy.deepcopy(data), source)
+
+
 def load(path: str | Path, overrides: list[str] | dict[str, Any] | None = None) -> Scenario:
     """Read, override and validate a scenario file; every problem is a one-line ScenarioError."""
     path = Path(path)

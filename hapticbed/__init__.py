@@ -1,3 +1,35 @@
-"""hapticbed: a MuJoCo testbed for haptic devices and haptic rendering algorithms."""
+"""hapticbed: a MuJoCo testbed for haptic devices and haptic rendering algorithms.
+
+Notebook API: ``s = hapticbed.load("scenarios/x.toml")``, ``s.with_(**{"servo.rate_hz": 500})``,
+``res = hapticbed.run(s)`` -> Result (numpy arrays; ``res.frame()``, ``res.metrics``,
+``res.plot()``, ``res.log_to_rerun()``), ``hapticbed.open_recording("runs/x.rrd")``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
 
 __version__ = "0.1.0"
+
+
+def load(path, overrides: list[str] | dict[str, Any] | None = None):
+    """Read and validate a scenario file (hapticbed.scenario.load)."""
+    from hapticbed import scenario
+
+    return scenario.load(path, overrides)
+
+
+def run(scenario, progress=None):
+    """Run a Scenario (or a scenario file's path) and return its Result."""
+    from hapticbed.loop import Loop
+
+    if not hasattr(scenario, "servo_period_s"):
+        scenario = load(scenario)
+    return Loop(scenario).run(progress)
+
+
+def open_recording(path):
+    """A recorded run (hapticbed.logs.Recording): .scenario(), .result(), .table(), .export()."""
+    from hapticbed import logs
+
+    return logs.Recording(path)

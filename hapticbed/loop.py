@@ -102,6 +102,29 @@ class Result:
     def depth(self) -> np.ndarray | None:
         return self.renderer.depth(self.x_true)
 
+    # notebook API (hapticbed.api) ------------------------------------------------------
+    def frame(self):
+        """The per-tick series as a pandas DataFrame indexed by t_s (names carry units)."""
+        from hapticbed import api
+
+        return api.frame(self)
+
+    @property
+    def df(self):
+        return self.frame()
+
+    def plot(self, axes=None):
+        """Depth/position, velocity, force and energy against time (a matplotlib Figure)."""
+        from hapticbed import api
+
+        return api.plot(self, axes)
+
+    def log_to_rerun(self, path=None, recording=None, spawn: bool = False):
+        """Log to Rerun: an .rrd `path`, an open `recording`, a spawned viewer or rr.init's."""
+        from hapticbed import api
+
+        return api.log_to_rerun(self, path, recording, spawn)
+
 
 class Loop:
     """A scenario's blocks wired together, ready to `run()`.

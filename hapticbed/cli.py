@@ -151,6 +151,9 @@ from hapticbed.cli_logs import inspect, rerun  # noqa: E402
 
 main.add_command(inspect)
 main.add_command(rerun)
+from hapticbed.cli_interact import interact  # noqa: E402
+
+main.add_command(interact)
 
 if __name__ == "__main__":
     main()

@@ -108,7 +108,14 @@ def rerun(rrd: str, out_dir: str | None) -> None:
     changed = {k: (then.get(k), v) for k, v in now.items() if then.get(k) != v}
     for k, (a, b) in changed.items():
         click.echo(f"note: {k} {a} when recorded, {b} now")
-    res = loop.run()
+    run_meta = rec.meta("run") or {}
+    if run_meta.get("interactive"):
+        from hapticbed import interact
+
+        click.echo("interactive run: replaying its recorded perturbation (perturb_* channels), unpaced")
+        res = interact.replay(s, rec.result().channels)
+    else:
+        res = loop.run()
     if out_dir:
         for p in output.save(res, out_dir, recording=s.record.enabled).values():
             click.echo(f"wrote {p}")

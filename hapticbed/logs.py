@@ -207,6 +207,7 @@ class Recording:
                      t=np.arange(n) * s.servo_period_s, channels=chans,
                      diverged_at_s=run["diverged_at_s"], wall_time_s=run["wall_time_s"], **arrays)
         res.metrics = metrics.compute(res)
+        res.interactive = bool(run.get("interactive", False))
         return res
 
     def recompute_metrics(self) -> dict[str, Any]:
@@ -214,5 +215,10 @@ class Recording:
 
 
 def compare(a: dict[str, Any], b: dict[str, Any]) -> list[str]:
-    """Names of the metrics that differ (exactly: same scenario + seed -> identical results)."""
-    return [k for k in sorted(set(a) | set(b)) if a.get(k, "<absent>") != b.get(k, "<absent>")]
+    """Names of the metrics that differ (exactly: same scenario + seed -> identical results).
+    The wall-clock timing of an interactive run (expect.TIMING_NAMES) is not a result of the
+    scenario and is left out."""
+    from hapticbed.expect import TIMING_NAMES
+
+    keys = sorted((set(a) | set(b)) - set(TIMING_NAMES))
+    return [k for k in keys if a.get(k, "<absent>") != b.get(k, "<absent>")]

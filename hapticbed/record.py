@@ -161,7 +161,7 @@ def _raw(rec, res, times) -> None:
     run = {"servo_ticks": int(len(res.t)), "diverged_at_s": res.diverged_at_s,
            "wall_time_s": res.wall_time_s, "raw_fields": list(RAW_FIELDS),
            "raw_widths": {n: int(np.shape(getattr(res, n))[1]) for n in RAW_FIELDS},
-           "channels": list(res.channels)}
+           "channels": list(res.channels), "interactive": bool(getattr(res, "interactive", False))}
     rec.log("/meta/run", rr.TextDocument(json.dumps(run), media_type="text/plain"), static=True)
 
 

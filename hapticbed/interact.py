@@ -1,0 +1,255 @@
+"""Interactive mode: the servo loop paced to wall-clock time, MuJoCo's viewer, the mouse as the operator.
+
+The loop is the ordinary `Loop.run`, with an `on_tick` hook that, after each tick's physics,
+1. applies the viewer's perturbation (a body dragged with Ctrl + right mouse button) as
+   `d.xfrc_applied`, recomputed every tick with `mjv_applyPerturbForce` from the latest
+   perturbation state (MuJoCo's spring-damper pull toward the mouse point), and logs it;
+2. every `sync_every` ticks (~60 Hz) synchronises the viewer (state out, mouse in);
+3. waits until the tick's wall-clock deadline t0 + (k + 1) T / speed (sleep, then a short spin:
+   `time.sleep` alone overshoots by ~0.1 ms), and stamps the time.
+
+The rendered forces act as in any run (they are the renderer's); the run is recorded as usual,
+with the perturbation force per tick as channels `perturb_*` and the loop's timing in the
+metrics: achieved servo rate, the jitter of the tick period (|interval - T|) at p50/p99/max,
+and the fraction of ticks that finished after their deadline. A scripted `Drag` moves the same
+perturbation the mouse would (used for headless tests under Xvfb, or with `viewer=False`).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from hapticbed.registry import ConfigError
+
+PERTURB_CHANNELS = ("perturb_body", "perturb_fx_n", "perturb_fy_n", "perturb_fz_n",
+                    "perturb_tx_n_m", "perturb_ty_n_m", "perturb_tz_n_m")
+_SPIN_S = 3e-4  # sleep until this close to a deadline, then spin
+
+
+class Pacer:
+    """Holds each tick until its wall-clock deadline; keeps the stamps for the timing metrics."""
+
+    def __init__(self, period_s: float, n_ticks: int, speed: float = 1.0) -> None:
+        self.dt = period_s / speed
+        self.stamps = np.zeros(n_ticks)
+        self.late = 0
+        self.t0: float | None = None
+
+    def __call__(self, k: int) -> None:
+        now = time.perf_counter
+        if self.t0 is None:
+            self.t0 = now()
+        deadline = self.t0 + (k + 1) * self.dt
+        left = deadline - now()
+        if left < 0.0:
+            self.late += 1
+        elif left > _SPIN_S:
+            time.sleep(left - _SPIN_S)
+        while now() < deadline:
+            pass
+        self.stamps[k] = now()
+
+    def metrics(self, ticks: int) -> dict[str, float]:
+        """Achieved servo rate (Hz), tick-period jitter |interval - T| percentiles (s), late fraction."""
+        s = self.stamps[:ticks]
+        if ticks < 2:
+            return {}
+        dt = np.diff(s)
+        jit = np.abs(dt - self.dt)
+        return {"servo_rate_achieved_hz": float((ticks - 1) / (s[-1] - s[0])),
+                "tick_jitter_p50_s": float(np.percentile(jit, 50)),
+                "tick_jitter_p99_s": float(np.percentile(jit, 99)),
+                "tick_jitter_max_s": float(jit.max()),
+                "late_tick_fraction": self.late / ticks}
+
+
+@dataclass(frozen=True)
+class Drag:
+    """A scripted mouse drag: from `start_s` to `end_s` pull the handle toward `target` (task
+    coordinates, m), exactly as Ctrl + right-drag in the viewer does."""
+
+    start_s: float
+    end_s: float
+    target: tuple[float, ...]
+
+    @classmethod
+    def parse(cls, text: str) -> Drag:
+        """'T0:T1:x,y' -> Drag; ValueError (what was expected) otherwise."""
+        try:
+            t0, t1, xy = text.split(":")
+            d = cls(float(t0), float(t1), tuple(float(c) for c in xy.split(",")))
+        except ValueError:
+            raise ValueError(f"expected T0:T1:X,Y (seconds, task coordinates in m), got {text!r}") from None
+        if not 0 <= d.start_s < d.end_s:
+            raise ValueError(f"expected 0 <= T0 < T1, got {text!r}")
+        return d
+
+
+class Interaction:
+    """The on_tick hook: perturbation, viewer sync, pacing."""
+
+    def __init__(self, loop, viewer=None, drags: tuple[Drag, ...] = (), speed: float = 1.0,
+                 sync_hz: float = 60.0) -> None:
+        self.loop, self.viewer, self.drags = loop, viewer, drags
+        self.m, self.d = loop.model, loop.data
+        self.period = loop.period
+        self.pacer = Pacer(loop.period, loop.n_ticks, speed)
+        self.sync_every = max(1, int(round(1.0 / (sync_hz * loop.period))))
+        self.pert = mujoco.MjvPerturb()
+        self.log = np.zeros((loop.n_ticks + 1, len(PERTURB_CHANNELS)))
+        dev = loop.device
+        self.handle_body = int(self.m.site_bodyid[dev.handle_site])
+        self.handle_local = np.array(self.m.site_pos[dev.handle_site])
+        self._scene = None
+
+    # -- perturbation -------------------------------------------------------------------
+    def _scripted(self, t: float) -> bool:
+        for drag in self.drags:
+            if drag.start_s <= t < drag.end_s:
+                self._grab(drag.target)
+                return True
+        return False
+
+    def _grab(self, target: tuple[float, ...]) -> None:
+        m, d, p = self.m, self.d, self.pert
+        if p.select != self.handle_body or not p.active:
+            if self._scene is None:
+                self._scene = mujoco.MjvScene(m, maxgeom=1000)
+                cam = mujoco.MjvCamera()
+                mujoco.mjv_defaultFreeCamera(m, cam)
+                mujoco.mjv_updateScene(m, d, mujoco.MjvOption(), None, cam,
+                                       mujoco.mjtCatBit.mjCAT_ALL, self._scene)
+            p.select = self.handle_body
+            p.flexselect = p.skinselect = -1
+            p.localpos[:] = self.handle_local
+            p.active = int(mujoco.mjtPertBit.mjPERT_TRANSLATE)
+            mujoco.mjv_initPerturb(m, d, self._scene, p)
+        axes = np.asarray(self.loop.device.task_axes)
+        here = np.array(d.site_xpos[self.loop.device.handle_site])
+        p.refselpos[:] = here + (np.asarray(target) - axes @ here) @ axes  # target in the task plane
+        p.refpos[:] = p.refselpos
+
+    def _from_viewer(self) -> None:
+        """Copy the viewer's perturbation (the mouse) under its lock."""
+        v, p = self.viewer, self.pert
+        with v.lock():
+            q = v.perturb
+            p.select, p.active = q.select, q.active
+            p.flexselect, p.skinselect = q.flexselect, q.skinselect
+            p.localpos[:], p.localmass, p.scale = q.localpos, q.localmass, q.scale
+            p.refpos[:], p.refquat[:], p.refselpos[:] = q.refpos, q.refquat, q.refselpos
+
+    def __call__(self, k: int, t: float) -> None:
+        m, d, p = self.m, self.d, self.pert
+        viewer = self.viewer
+        if viewer is not None and k % self.sync_every == 0:
+            viewer.sync()
+        scripted = self._scripted(t + self.period)
+        if not scripted:
+            if viewer is not None:
+                self._from_viewer()
+            else:
+                p.active = 0
+        d.xfrc_applied[:] = 0.0
+        row = self.log[k + 1]
+        if p.active and p.select > 0:
+            mujoco.mjv_applyPerturbForce(m, d, p)
+            row[0] = p.select
+            row[1:] = d.xfrc_applied[p.select]
+        self.pacer(k)
+
+    def channels(self, ticks: int) -> dict[str, np.ndarray]:
+        """Per tick, the perturbation that acted during that tick's physics."""
+        return {name: self.log[:ticks, i].copy() for i, name in enumerate(PERTURB_CHANNELS)}
+
+
+class NoDisplayError(RuntimeError):
+    """No window can be opened here (no display / no OpenGL)."""
+
+
+def _probe_display() -> None:
+    """Fail clearly before the viewer's thread does: without a display GLFW cannot start and
+    mujoco.viewer exits the process from its thread."""
+    import warnings
+
+    import glfw
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        ok = glfw.init()
+    if not ok:
+        raise NoDisplayError("GLFW cannot initialise: no display (DISPLAY unset?)")
+    glfw.terminate()
+
+
+def _close(handle, timeout_s: float = 5.0) -> None:
+    """Close the viewer and wait for its render thread to let go of the window (exiting while
+    it still swaps buffers ends in an X error, measured under Xvfb)."""
+    handle.close()
+    deadline = time.monotonic() + timeout_s
+    while handle.is_running() and time.monotonic() < deadline:
+        time.sleep(0.01)
+    time.sleep(0.5)
+
+
+def run(scenario, viewer: bool = True, drags: tuple[Drag, ...] = (), speed: float = 1.0,
+        progress: Callable[[int, int], None] | None = None):
+    """Run `scenario` paced to wall-clock time, with the viewer (or headless); returns the Result
+    with the perturbation channels and the timing metrics added."""
+    from hapticbed.loop import Loop
+
+    loop = Loop(scenario)
+    for d in drags:
+        if len(d.target) != loop.device.n_task:
+            raise ConfigError(f"--drag: expected {loop.device.n_task} task coordinates for the "
+                              f"{loop.device.name} device, got {len(d.target)}")
+    handle = None
+    if viewer:
+        import mujoco.viewer
+
+        _probe_display()
+
+        handle = mujoco.viewer.launch_passive(loop.model, loop.data, show_left_ui=False)
+    hook = Interaction(loop, handle, drags, speed)
+    try:
+        res = loop.run(progress, on_tick=hook)
+    finally:
+        if handle is not None:
+            _close(handle)
+    n = len(res.t)
+    res.channels.update(hook.channels(n))
+    res.metrics.update(hook.pacer.metrics(n))
+    res.interactive = True
+    return res
+
+
+class Replay:
+    """on_tick hook that applies a recorded perturbation again (channels `perturb_*`), so that an
+    interactive run re-runs exactly: tick k's physics sees the row k force, as it did live."""
+
+    def __init__(self, loop, channels: dict[str, np.ndarray]) -> None:
+        self.d = loop.data
+        self.rows = np.column_stack([channels[c] for c in PERTURB_CHANNELS]).tolist()
+        self.rows.append([0.0] * len(PERTURB_CHANNELS))
+
+    def __call__(self, k: int, t: float) -> None:
+        body, *wrench = self.rows[k + 1]
+        self.d.xfrc_applied[:] = 0.0
+        if body > 0:
+            self.d.xfrc_applied[int(body)] = wrench
+
+
+def replay(scenario, channels: dict[str, np.ndarray]):
+    """Re-run an interactive run's scenario with its recorded perturbation, unpaced."""
+    from hapticbed.loop import Loop
+
+    loop = Loop(scenario)
+    res = loop.run(on_tick=Replay(loop, channels))
+    res.channels.update({c: np.asarray(channels[c])[: len(res.t)] for c in PERTURB_CHANNELS})
+    res.interactive = True
+    return res

@@ -1,10 +1,11 @@
 """Interactive mode: the servo loop paced to wall-clock time, MuJoCo's viewer, the mouse as the operator.
 
 The loop is the ordinary `Loop.run`, with an `on_tick` hook that, after each tick's physics,
-1. applies the viewer's perturbation (a body dragged with Ctrl + right mouse button) as
-   `d.xfrc_applied`, recomputed every tick with `mjv_applyPerturbForce` from the latest
-   perturbation state (MuJoCo's spring-damper pull toward the mouse point), and logs it;
-2. every `sync_every` ticks (~60 Hz) synchronises the viewer (state out, mouse in);
+1. every `sync_every` ticks (~60 Hz) synchronises the viewer (state out, mouse in) and copies
+   its perturbation state (the body dragged with Ctrl + right mouse button, the mouse point);
+2. applies that perturbation as `d.xfrc_applied`, recomputed every tick with
+   `mjv_applyPerturbForce` from the body's current pose (MuJoCo's spring-damper pull toward
+   the mouse point), and logs it;
 3. waits until the tick's wall-clock deadline t0 + (k + 1) T / speed (sleep, then a short spin:
    `time.sleep` alone overshoots by ~0.1 ms), and stamps the time.
 
@@ -147,13 +148,13 @@ class Interaction:
     def __call__(self, k: int, t: float) -> None:
         m, d, p = self.m, self.d, self.pert
         viewer = self.viewer
-        if viewer is not None and k % self.sync_every == 0:
+        synced = viewer is not None and k % self.sync_every == 0
+        if synced:  # the viewer's lock is taken only here, at ~60 Hz, not on every tick
             viewer.sync()
-        scripted = self._scripted(t + self.period)
-        if not scripted:
-            if viewer is not None:
+        if not self._scripted(t + self.period):
+            if synced:
                 self._from_viewer()
-            else:
+            elif viewer is None:
                 p.active = 0
         d.xfrc_applied[:] = 0.0
         row = self.log[k + 1]

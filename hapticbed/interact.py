@@ -107,6 +107,7 @@ class Interaction:
         self.handle_body = int(self.m.site_bodyid[dev.handle_site])
         self.handle_local = np.array(self.m.site_pos[dev.handle_site])
         self._scene = None
+        self._was_scripted = False
 
     # -- perturbation -------------------------------------------------------------------
     def _scripted(self, t: float) -> bool:
@@ -151,11 +152,13 @@ class Interaction:
         synced = viewer is not None and k % self.sync_every == 0
         if synced:  # the viewer's lock is taken only here, at ~60 Hz, not on every tick
             viewer.sync()
-        if not self._scripted(t + self.period):
+        scripted = self._scripted(t + self.period)
+        if not scripted:
+            if self._was_scripted or viewer is None:
+                p.active = 0  # a scripted drag ends now, not at the next sync
             if synced:
                 self._from_viewer()
-            elif viewer is None:
-                p.active = 0
+        self._was_scripted = scripted
         d.xfrc_applied[:] = 0.0
         row = self.log[k + 1]
         if p.active and p.select > 0:

@@ -83,9 +83,15 @@ class Registry:
             return
         self._loaded = True
         for ep in entry_points(group=self.group):
-            cls = ep.load()
+            where = f"plug-in {ep.value!r} (entry point {ep.name!r} in group {self.group})"
+            try:
+                cls = ep.load()
+            except Exception as exc:  # a broken plug-in is named, not a traceback
+                raise BlockError(f"{self.section}.{self.key}",
+                                 f"{where} failed to load: {type(exc).__name__}: {exc}") from None
             if not (isinstance(cls, type) and issubclass(cls, Block)):
-                raise TypeError(f"entry point {ep.name!r} in {self.group} is not a hapticbed Block")
+                raise BlockError(f"{self.section}.{self.key}",
+                                 f"{where} is not a hapticbed.registry.Block subclass")
             self.register(cls)
 
     def names(self) -> list[str]:

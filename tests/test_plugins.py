@@ -97,3 +97,19 @@ def test_example_plugin_installs_and_runs(tmp_path, root):
                           env={k: v for k, v in os.environ.items() if k != "PYTHONPATH"})
     assert bare.returncode == 2
     assert "environment.type: expected one of none, wall, got 'damper_field'" in bare.stderr
+
+
+def test_a_broken_plugin_is_named_in_one_line(tmp_path, root):
+    """A distribution whose entry point does not import: the scenario that reaches for the
+    registry fails with exit 2 naming the plug-in, not with a traceback."""
+    dist = tmp_path / "site" / "broken_plugin-0.1.dist-info"
+    dist.mkdir(parents=True)
+    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: broken-plugin\nVersion: 0.1\n")
+    (dist / "entry_points.txt").write_text("[hapticbed.renderers]\nbroken = no_such_module:Params\n")
+    env = {**os.environ, "PYTHONPATH": str(tmp_path / "site")}
+    r = subprocess.run([sys.executable, "-m", "hapticbed.cli", "validate", str(root / "scenarios" / "onedof_wall.toml")],
+                       capture_output=True, text=True, env=env)
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.startswith("error: ") and len(r.stderr.strip().splitlines()) == 1
+    assert ("environment.type: plug-in 'no_such_module:Params' (entry point 'broken' in group "
+            "hapticbed.renderers) failed to load: ModuleNotFoundError") in r.stderr

@@ -29,13 +29,14 @@ def _open(path: str):
 def _comparison(left: dict[str, Any], right: dict[str, Any], lname: str, rname: str) -> tuple[str, list[str]]:
     from hapticbed import logs
     from hapticbed.cli import format_value
+    from hapticbed.expect import TIMING_NAMES
 
     diff = logs.compare(left, right)
     keys = list(dict.fromkeys([*right, *left]))
     w = max(len(k) for k in keys)
     lines = [f"  {'metric':<{w}}  {lname:>14}  {rname:>14}"]
     for k in keys:
-        mark = "  DIFFERS" if k in diff else ""
+        mark = "  DIFFERS" if k in diff else "  (wall clock: not compared)" if k in TIMING_NAMES else ""
         lines.append(f"  {k:<{w}}  {format_value(left.get(k)):>14}  {format_value(right.get(k)):>14}{mark}")
     return "\n".join(lines), diff
 

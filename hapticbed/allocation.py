@@ -32,6 +32,7 @@ from typing import Literal
 
 from pydantic import Field
 
+from hapticbed import metrics as metrics_mod
 from hapticbed.actuation import Allocator
 from hapticbed.brake import BrakeParams, ParticleBrakes
 from hapticbed.registry import Block, ConfigError, allocators
@@ -158,3 +159,6 @@ class HybridAllocator(Allocator):
         out["unrealised_torque_fraction"] = (self.dropped_sum / self.desired_sum
                                              if self.desired_sum > 0 else 0.0)
         return out
+
+
+metrics_mod.declare("hhd allocator", "unrealised_torque_impulse_n_m_s", "unrealised_torque_fraction")

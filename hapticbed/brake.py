@@ -40,6 +40,7 @@ import math
 import mujoco
 from pydantic import Field
 
+from hapticbed import metrics as metrics_mod
 from hapticbed.registry import Block, ConfigError
 
 
@@ -179,7 +180,7 @@ class ParticleBrakes:
         return rows
 
     def metrics(self) -> dict[str, float]:
-        return {
+        return {  # names declared below for [expect]
             "brake_power_max_w": self.power_max if self.steps else 0.0,
             "brake_power_min_w": self.power_min if self.steps else 0.0,
             "brake_energy_j": self.energy,
@@ -187,3 +188,7 @@ class ParticleBrakes:
             "brake_positive_power_steps": self.positive_steps,
             "physics_steps": self.steps,
         }
+
+
+metrics_mod.declare("brake", "brake_power_max_w", "brake_power_min_w", "brake_energy_j",
+                    "brake_positive_energy_j", "brake_positive_power_steps", "physics_steps")

@@ -159,6 +159,16 @@ from hapticbed.compare import compare_command  # noqa: E402  (issue 3: side-by-s
 
 main.add_command(fme_command)
 main.add_command(compare_command)
+from hapticbed.cli_check import check  # noqa: E402
+
+main.add_command(check)
+from hapticbed.cli_logs import inspect, rerun  # noqa: E402
+
+main.add_command(inspect)
+main.add_command(rerun)
+from hapticbed.cli_interact import interact  # noqa: E402
+
+main.add_command(interact)
 
 if __name__ == "__main__":
     main()

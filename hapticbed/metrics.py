@@ -19,6 +19,20 @@ NAMES = (
 )
 
 
+_DECLARED: dict[str, str] = {}
+
+
+def declare(owner: str, *names: str) -> None:
+    """Metric names a block adds through its `metrics()` (so `[expect]` may bound them)."""
+    for n in names:
+        _DECLARED.setdefault(n, owner)
+
+
+def known() -> tuple[str, ...]:
+    """Every metric name a run can report: the core NAMES and those blocks declared."""
+    return tuple(NAMES) + tuple(n for n in _DECLARED if n not in NAMES)
+
+
 def bounces(depth: np.ndarray, hysteresis_m: float) -> int:
     """Times contact was lost (depth < -hysteresis) and regained (depth > 0) after the first."""
     count, inside, touched = 0, False, False

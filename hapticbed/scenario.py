@@ -26,6 +26,7 @@ from pydantic import (
 )
 
 import hapticbed.blocks  # noqa: F401  (registers the built-in blocks)
+from hapticbed import expect
 from hapticbed.ftsensor import ForceSensorParams
 from hapticbed.registry import BLOCKS, Block, BlockError, json_default, locate
 
@@ -101,6 +102,9 @@ class Scenario(_Strict):
     operator: SerializeAsAny[Block] = {"type": "none"}  # type: ignore[assignment]
     metrics: Metrics = Metrics()
     record: Record = Record()
+    expect: dict[str, bool | int | float | str] = {}
+    """Bounds on the run's metrics (hapticbed.expect), kept as written so the scenario
+    round-trips through to_dict(); parsed by `expectations`."""
 
     @field_validator("device", "estimator", "environment", "passivity", "actuation", "operator",
                      mode="before")
@@ -108,6 +112,25 @@ class Scenario(_Strict):
     def _block(cls, value: Any, info: ValidationInfo) -> Block:
         strict = bool(info.context and info.context.get("strict"))
         return BLOCKS[info.field_name].validate(value, strict=strict)
+
+    @field_validator("expect", mode="before")
+    @classmethod
+    def _expect(cls, value: Any) -> Any:
+        if not isinstance(value, dict):
+            raise BlockError("expect", f"expected a table of metric bounds, got {value!r}")
+        for key, raw in value.items():
+            try:
+                expect.parse(key, raw)
+            except KeyError as exc:
+                raise BlockError(f"expect.{key}", exc.args[0]) from None
+            except ValueError as exc:
+                raise BlockError(f"expect.{key}", f"expected {exc}") from None
+        return value
+
+    @property
+    def expectations(self) -> dict[str, expect.Expectation]:
+        """The `[expect]` table parsed (validated at load)."""
+        return {k: expect.parse(k, v) for k, v in self.expect.items()}
 
     @model_validator(mode="after")
     def _consistent(self) -> Scenario:
@@ -225,6 +248,11 @@ def _validate(data: dict[str, Any], source: str, sets: dict[str, str] | None = N
         more = len(errs) - 1
         tail = f" (and {more} more problem{'s' if more > 1 else ''})" if more else ""
         raise error(".".join(parts) or "<top level>", message + tail) from None
+
+
+def from_dict(data: dict[str, Any], source: str = "<dict>") -> Scenario:
+    """Validate plain scenario data (e.g. the JSON a recording stores) into a Scenario."""
+    return _validate(copy.deepcopy(data), source)
 
 
 def load(path: str | Path, overrides: list[str] | dict[str, Any] | None = None) -> Scenario:

@@ -23,6 +23,13 @@
     <flag contact="disable"/>
   </option>
 
+  <!-- Mouse perturbation (the viewer's Ctrl+right-drag, hapticbed interact): MuJoCo scales its
+       spring by the dragged body's mass; the default (100) cannot lift the handle link against
+       the vertical (Koul) configuration's weight, 500 pulls ~8 N over 60 mm. Viewer-only. -->
+  <visual>
+    <map stiffness="500"/>
+  </visual>
+
   <default>
     <!-- Aluminium links, 20 x 8 mm section: 0.2 m x 0.02 m x 0.008 m x 2700 kg/m^3 = 0.086 kg
          (guess: the paper gives no link masses). -->

@@ -70,6 +70,8 @@ class Result:
     def joint_torque(self) -> np.ndarray:
         """Motor torque actually applied at the joints (after lag), N m (or N)."""
         dev = self.device
+        if hasattr(dev, "motor_generalized_force"):  # actuators not one per joint (maglev coils)
+            return dev.motor_generalized_force(self.actuator_force[:, dev.motor_ids])
         return self.actuator_force[:, dev.motor_ids] * np.asarray(dev.motor_gear)
 
     @property
@@ -128,6 +130,8 @@ class Loop:
         rng = np.random.default_rng(s.seed)
         self.sensor = sensing.Encoders(self.device, s.sensing, self.n_ticks, rng)
         self.estimator = s.estimator.build(self.period, self.sensor.res, s.sensing.noise_std)
+        if hasattr(self.estimator, "bind"):  # model-based estimators read the device's inertia
+            self.estimator.bind(self.ctx)
         self.renderer = s.passivity.build(renderer if renderer is not None else s.environment.build())
         self.allocator = s.actuation.build(self.device)
         self.probes = self.ctx.probes
@@ -153,6 +157,7 @@ class Loop:
         width = nj + nt + nt + nt + nj + nm + nm
 
         read, est = self.sensor.read, self.estimator.update
+        feed = getattr(self.estimator, "feed", None)  # estimators that use the commanded force
         kin, jt = dev.kinematics, dev.joint_torque
         force, allocate = self.renderer.force, self.allocator.allocate
         delay = actuation.DelayLine(s.servo.delay_ticks, nm).push
@@ -179,6 +184,8 @@ class Loop:
             x, v, jm = kin(q, qd)
             f = force(t, x, v)
             tau = jt(jm, f)
+            if feed is not None:
+                feed(tau)
             u = allocate(tau)
             ua = delay(u)
             ctrl[0:nctrl] = ua + op_rows[k]

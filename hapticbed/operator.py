@@ -89,6 +89,10 @@ class HandParams(Block):
     mass_kg: float = Field(0.7, ge=0)
     damping_n_s_per_m: float = Field(7.0, ge=0)
     stiffness_n_per_m: float = Field(100.0, ge=0)
+    # Rotational grip impedance for 6-DOF devices (guess: fingertips on a 30 mm ball grip,
+    # the translational 100 N/m and 7 N s/m at ~50 mm: 0.25 N m/rad, 0.0175 N m s/rad).
+    rotational_stiffness_n_m_per_rad: float = Field(0.25, ge=0)
+    rotational_damping_n_m_s_per_rad: float = Field(0.0175, ge=0)
     segments: list[Segment] = Field(default_factory=list)
 
     def build(self) -> Hand:
@@ -131,7 +135,8 @@ class Hand(_Scripted):
 
     def prepare(self, device) -> None:
         c = self.cfg
-        device.add_hand(HandSpec(c.mass_kg, c.stiffness_n_per_m, c.damping_n_s_per_m))
+        device.add_hand(HandSpec(c.mass_kg, c.stiffness_n_per_m, c.damping_n_s_per_m,
+                                 c.rotational_stiffness_n_m_per_rad, c.rotational_damping_n_m_s_per_rad))
 
     def reset(self, ctx) -> None:
         dev = ctx.device
@@ -140,7 +145,8 @@ class Hand(_Scripted):
         # ctrl of the spring actuator is r; the damper's reference-velocity term B_h r' and the
         # push force go to the force actuator.
         self.reference, self.push = ref, push
-        self._bind(ctx, np.hstack([ref, push + self.cfg.damping_n_s_per_m * vel]))
+        damping = np.asarray(getattr(dev, "hand_damping", self.cfg.damping_n_s_per_m))  # per axis (6-D)
+        self._bind(ctx, np.hstack([ref, push + damping * vel]))
 
 
 class ForceProfile(_Scripted):

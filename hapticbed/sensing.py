@@ -16,6 +16,8 @@ import numpy as np
 def resolution(device, cfg) -> list[float]:
     """Sensor resolution per sensed coordinate (rad or m); 0 = ideal."""
     n = len(device.sensed_joints)
+    if getattr(device, "sensor_resolution", None) is not None:  # per-axis (maglev pose sensor)
+        return list(device.sensor_resolution)
     if device.name == "onedof" or getattr(device, "linear", False):
         return [cfg.linear_resolution_m] * n
     if cfg.encoder_counts_per_rev == 0:
@@ -31,8 +33,12 @@ class Encoders:
         self.adr = list(device.qpos_adr)
         self.res = resolution(device, cfg)
         self.inv = [1.0 / r if r > 0 else 0.0 for r in self.res]
-        self.noise = (rng.normal(0.0, cfg.noise_std, size=(n_ticks + 1, len(self.adr))).tolist()
-                      if cfg.noise_std > 0 else None)
+        std = getattr(device, "sensor_noise_std", None)  # per-axis (maglev), else one value
+        if std is not None and max(std) > 0:
+            self.noise = rng.normal(0.0, np.asarray(std), size=(n_ticks + 1, len(self.adr))).tolist()
+        else:
+            self.noise = (rng.normal(0.0, cfg.noise_std, size=(n_ticks + 1, len(self.adr))).tolist()
+                          if cfg.noise_std > 0 else None)
 
     def read(self, qpos: list[float], k: int) -> list[float]:
         """Sensed coordinates at tick k from the full qpos (as a list)."""

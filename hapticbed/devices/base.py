@@ -45,6 +45,9 @@ class HandSpec:
     mass_kg: float
     stiffness_n_per_m: float
     damping_n_s_per_m: float
+    # Rotational grip impedance, used by 6-DOF devices (maglev); ignored by planar ones.
+    rot_stiffness_n_m_per_rad: float = 0.0
+    rot_damping_n_m_s_per_rad: float = 0.0
 
 
 class Device:

@@ -1,0 +1,196 @@
+"""Berkelman, Butler & Hollis (1995) maglev haptic wrist (models/maglev.xml): one levitated
+flotor, six Lorentz coils, optical pose sensing.
+
+Task coordinates = the sensed pose = the joint coordinates q = (x, y, z, rx, ry, rz) of the
+flotor's centre of mass (3 slides, then X-Y-Z hinge angles; within the +-3.5 deg range they
+equal the rotation vector to 0.1 %), so J = I and the rendered 6-D wrench is the generalized
+force itself. The coils are the motors: ctrl = coil currents (A). The constant current-to-
+wrench map W (6 x 6, w = W i) is computed from MuJoCo's actuator_moment at the centred pose
+(sparse in MuJoCo 4: densified with mju_sparse2dense) times the coil gain, as the paper's
+controller used one constant transformation (Berkelman & Dzadovsky later recompute it per
+update for long ranges; at +-5 mm / +-3.5 deg the constant map is what the 1995 wrist did).
+
+Sensing (Berkelman Sec. 3): three narrow-beam LEDs on the stator, their spots on 2-D
+photodiodes in the flotor; the pose is solved from the six spot coordinates. hapticbed models
+the equivalent pose sensor: per-axis resolution (ADC quantization of the solved pose) and
+white noise, at the servo rate (hooks `sensor_resolution`, `sensor_noise_std` read by
+hapticbed.sensing).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Annotated, Literal
+
+import mujoco
+import numpy as np
+from pydantic import Field
+
+from hapticbed.devices.base import Device, HandSpec
+from hapticbed.registry import Block, devices
+
+AXES = ("x", "y", "z", "rx", "ry", "rz")
+COILS = tuple(f"coil{i}" for i in range(6))
+Vec6 = tuple[float, float, float, float, float, float]
+
+
+@devices.register
+class MaglevParams(Block):
+    """Scenario `[device] model = "maglev"`.
+
+    Sensor defaults (guess; the paper gives none): 1 um and 20 urad resolution, 1 um and
+    20 urad RMS noise, of the order of the IBM magic wrist's PSD optical sensing (Hollis et al.
+    1991 quote micrometre resolution). `amplifier_time_constant_s` overrides the MJCF's 0.16 ms
+    (0 = ideal amplifier)."""
+
+    model: Literal["maglev"]
+    initial_pose: Vec6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    initial_velocity: Vec6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    payload_kg: Annotated[float, Field(ge=0)] = 0.0
+    gravity: bool = True
+    amplifier_time_constant_s: Annotated[float, Field(ge=0)] | None = None
+    sensor_resolution_m: Annotated[float, Field(ge=0)] = 1e-6
+    sensor_resolution_rad: Annotated[float, Field(ge=0)] = 2e-5
+    sensor_noise_m: Annotated[float, Field(ge=0)] = 1e-6
+    sensor_noise_rad: Annotated[float, Field(ge=0)] = 2e-5
+    # "corners": the MJCF's 36 corner-clearance tendons (translation and rotation couple at
+    # the corners, Berkelman Sec. 6); "joints": a +-5 mm / +-3.5 deg box of joint limits
+    # (uncoupled). tests/test_maglev.py measures the corner tendons' cost.
+    stator_gap: Literal["corners", "joints"] = "corners"
+
+    def build(self, physics) -> Maglev:
+        return Maglev(self, physics)
+
+
+class Maglev(Device):
+    name = "maglev"
+    model_file = "maglev.xml"
+    n_task = 6
+    sensed_joints = AXES
+    motors = COILS
+    # World direction of each translational task axis; rotations have none (the recorder
+    # draws the translational part of the wrench as the force arrow).
+    task_axes = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0),
+                 (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    linear = False
+
+    def customize(self, spec: mujoco.MjSpec) -> None:
+        c = self.cfg
+        if not c.gravity:
+            spec.option.gravity = [0.0, 0.0, 0.0]
+        if c.amplifier_time_constant_s is not None:
+            for name in COILS:
+                a = spec.actuator(name)
+                if c.amplifier_time_constant_s > 0:
+                    a.dynprm[0] = c.amplifier_time_constant_s
+                else:
+                    a.dyntype = mujoco.mjtDyn.mjDYN_NONE
+        if c.stator_gap == "joints":
+            for t in list(spec.tendons):
+                spec.delete(t)
+            for a in AXES[:3]:
+                j = spec.joint(a)
+                j.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+                j.range = [-0.005, 0.005]
+                j.solref_limit = [0.0005, 1.0]
+                j.solimp_limit = [0.99, 0.999, 0.001, 0.5, 2.0]
+        self.add_payload(spec, "payload", c.payload_kg)
+        r_m, r_rad = c.sensor_resolution_m, c.sensor_resolution_rad
+        self.sensor_resolution = [r_m] * 3 + [r_rad] * 3
+        self.sensor_noise_std = [c.sensor_noise_m] * 3 + [c.sensor_noise_rad] * 3
+
+    def add_hand(self, hand: HandSpec) -> None:
+        """The hand on the ball grip in 6-D: mass at the grip, a spring-damper per axis to
+        the grip's home frame (site actuators with refsite; rotational gears act on the
+        rotation vector of the grip relative to the home frame), and a force/torque source."""
+        spec = self.spec
+        self.add_payload(spec, "hand", hand.mass_kg)
+        k = [hand.stiffness_n_per_m] * 3 + [hand.rot_stiffness_n_m_per_rad] * 3
+        b = [hand.damping_n_s_per_m] * 3 + [hand.rot_damping_n_m_s_per_rad] * 3
+        self.hand_damping = b
+        eye = np.eye(6)
+        for i in range(6):
+            a = spec.add_actuator(name=f"hand_spring{i}", target="handle", refsite="origin")
+            a.trntype = mujoco.mjtTrn.mjTRN_SITE
+            a.gear = eye[i].tolist()
+            a.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+            a.gainprm[0] = k[i]
+            a.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+            a.biasprm[0:3] = [0.0, -k[i], -b[i]]
+            a.ctrllimited = False
+        for i in range(6):
+            f = spec.add_actuator(name=f"hand_force{i}", target="handle", refsite="origin")
+            f.trntype = mujoco.mjtTrn.mjTRN_SITE
+            f.gear = eye[i].tolist()
+            f.gainprm[0] = 1.0
+            f.ctrllimited = False
+        self._hand_added = True
+
+    def compile(self) -> tuple[mujoco.MjModel, mujoco.MjData]:
+        m, d = super().compile()
+        self.moment0 = actuator_moment(m, self.motor_ids)  # (6 coils, 6 dof) at the centre
+        gain = np.array([m.actuator_gainprm[i, 0] for i in self.motor_ids])
+        self.current_to_wrench = (self.moment0 * gain[:, None]).T  # W: w = W i
+        self.coil_gain_n_per_a = gain
+        # The estimator's plant: the flotor alone (Berkelman Sec. 5: "the plant model used only
+        # the flotor inertia"), diagonal of the mass matrix at the centre without the hand.
+        flotor = m.body("flotor").id
+        self.axis_inertia = [float(m.body_mass[flotor])] * 3 + [float(v) for v in m.body_inertia[flotor]]
+        self.weight_n = float(m.body_mass[flotor] + (self.cfg.payload_kg or 0.0)) * float(-m.opt.gravity[2])
+        return m, d
+
+    def set_initial_state(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
+        for a, p, v in zip(AXES, self.cfg.initial_pose, self.cfg.initial_velocity):
+            j = m.joint(a).id
+            d.qpos[m.jnt_qposadr[j]] = p
+            d.qvel[m.jnt_dofadr[j]] = v
+
+    # -- kinematics (hot path): the pose is the joint vector ------------------------------
+    _I6 = [[1.0 if i == j else 0.0 for j in range(6)] for i in range(6)]
+
+    def fk(self, q: Sequence[float]) -> list[float]:
+        return list(q)
+
+    def jacobian(self, q: Sequence[float]) -> list[list[float]]:
+        return self._I6
+
+    def kinematics(self, q: Sequence[float], qd: Sequence[float]):
+        return q, qd, self._I6
+
+    def joint_torque(self, jm: list[list[float]], f: Sequence[float]) -> list[float]:
+        return f
+
+    def fk_batch(self, q: np.ndarray) -> np.ndarray:
+        return np.array(q, dtype=float, copy=True)
+
+    def jacobian_batch(self, q: np.ndarray) -> np.ndarray:
+        return np.broadcast_to(np.eye(6), (q.shape[0], 6, 6)).copy()
+
+    def motor_generalized_force(self, coil_force: np.ndarray) -> np.ndarray:
+        """(N, 6) coil forces (N) -> (N, 6) wrench on the flotor via the centred map."""
+        return coil_force @ self.moment0
+
+    def handle_task_position(self) -> list[float]:
+        """The grip's pose in the hand's frame (origin site): displacement and rotation vector."""
+        m, d = self.model, self.data
+        o = m.site("origin").id
+        p = d.site_xpos[self.handle_site] - d.site_xpos[o]
+        q = np.zeros(4)
+        mujoco.mju_mat2Quat(q, d.site_xmat[self.handle_site])
+        rv = np.zeros(3)
+        mujoco.mju_quat2Vel(rv, q, 1.0)
+        return [float(v) for v in p] + [float(v) for v in rv]
+
+
+def actuator_moment(m: mujoco.MjModel, ids: Sequence[int], qpos: np.ndarray | None = None) -> np.ndarray:
+    """Dense moment arms (len(ids), nv) of the given actuators at qpos (default: qpos0).
+
+    Row i is the generalized force per unit actuator force; MuJoCo 4 stores it sparse
+    (moment_rownnz / moment_rowadr / moment_colind), mju_sparse2dense expands it."""
+    d = mujoco.MjData(m)
+    if qpos is not None:
+        d.qpos[:] = qpos
+    mujoco.mj_forward(m, d)
+    dense = np.zeros((m.nu, m.nv))
+    mujoco.mju_sparse2dense(dense, d.actuator_moment, d.moment_rownnz, d.moment_rowadr, d.moment_colind)
+    return dense[list(ids)]

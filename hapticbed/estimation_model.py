@@ -1,0 +1,144 @@
+"""Model-based state estimator: the per-axis constant-velocity Kalman filter driven by the
+commanded force (Berkelman Sec. 3 and 5: "each control axis ... modelled as pure inertia";
+"damping from eddy currents and the user's hand were regarded as disturbances"; the gains
+"chosen to filter frequencies above approximately 25 Hz").
+
+Per axis, with inertia I and the generalized force u_k the controller commands for the next
+interval (held by the ZOH), the plant model is exact for a pure inertia:
+    x_(k+1) = F x_k + G u_k,  F = [[1, T], [0, 1]],  G = [T^2/2, T] / I.
+The filter is hapticbed.estimation.Kalman (same scalar equations as filterpy, Joseph form)
+plus the input: `feed(u)` adds F^-1 G u = [-T^2/2, T] u / I to the state, so that the next
+`update` predicts F x + G u without touching the covariance (filterpy's predict(u) does
+exactly this). Because the commanded force enters the model, the closed-loop response to the
+setpoint does not see the filter's lag (separation principle); only disturbances (the hand,
+unmodelled dynamics) are filtered. A plain constant-velocity filter at the same 25 Hz in the
+velocity path makes the paper's maximum gains unstable (a pole at |z| = 1.02; see
+hapticbed.freqresp), which is why the paper's estimator must have used the model.
+
+Constant forces the model does not know (the weight the feed-forward cancels, the hand's
+static push) would bias the velocity estimate of such a filter: an unknown constant
+acceleration a gives v_err = a k1/k2 (continuous-time gains), i.e. a damping force
+Kd a k1/k2 = 1.55 x the hand's push at the paper's maximum gains and 25 Hz, a wall 2.5x
+softer than rendered. So the input is high-passed before it enters the model:
+u_hp = u - LP(u), LP first order at `input_highpass_hz` (default 2 Hz). Inside a +-5 mm range
+the flotor cannot accelerate on average, so the DC part of the command is exactly the
+unknown static load; above a few hertz the full command drives the model.
+
+Tuning: `bandwidth_hz` sets the white-acceleration variance q so that the velocity estimate of
+the input-free filter (its disturbance response) is 3 dB below the true derivative at
+bandwidth_hz; the steady-state gains depend on q/r only, so one ratio fits axes in m and rad.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Annotated, Literal
+
+import numpy as np
+from pydantic import Field
+from scipy import linalg
+
+from hapticbed.estimation import Kalman, kalman_matrices
+from hapticbed.registry import Block, ConfigError, estimators
+
+
+def steady_gain(period_s: float, process_noise: float, measurement_noise: float) -> np.ndarray:
+    """Steady-state Kalman gain [k_pos, k_vel] of the constant-velocity model (DARE)."""
+    f, h, q, r = kalman_matrices(period_s, process_noise, measurement_noise)
+    p = linalg.solve_discrete_are(f.T, h.T, q, r)  # predicted covariance
+    return (p @ h.T / (h @ p @ h.T + r)).ravel()
+
+
+def estimator_tf(period_s: float, gain: Sequence[float], freqs_hz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Frequency responses (position estimate / y, velocity estimate / y) of the steady-state
+    filter x_k = (I - K H) F x_(k-1) + K y_k, at freqs_hz."""
+    t = period_s
+    k = np.asarray(gain, dtype=float).reshape(2, 1)
+    f = np.array([[1.0, t], [0.0, 1.0]])
+    a = (np.eye(2) - k @ np.array([[1.0, 0.0]])) @ f
+    out = np.empty((2, len(freqs_hz)), dtype=complex)
+    for i, fr in enumerate(freqs_hz):
+        zi = np.exp(-2j * math.pi * fr * t)
+        out[:, i] = np.linalg.solve(np.eye(2) - a * zi, k).ravel()
+    return out[0], out[1]
+
+
+def velocity_bandwidth_hz(period_s: float, process_noise: float, measurement_noise: float) -> float:
+    """Lowest frequency where |v_est / (j w y)| of the input-free filter falls 3 dB."""
+    g = steady_gain(period_s, process_noise, measurement_noise)
+    f = np.geomspace(0.1, 0.5 / period_s, 2000)
+    _, hv = estimator_tf(period_s, g, f)
+    ratio = np.abs(hv) / (2 * math.pi * f)
+    bad = np.flatnonzero(ratio < 10 ** (-3 / 20))
+    return float(f[bad[0]]) if bad.size else float(f[-1])
+
+
+def tune_process_noise(period_s: float, measurement_noise: float, bandwidth_hz: float) -> float:
+    """q such that the velocity estimate's disturbance bandwidth is `bandwidth_hz` (bisection
+    in log q; the bandwidth grows monotonically with q / r)."""
+    if not 0 < bandwidth_hz < 0.25 / period_s:
+        raise ConfigError(f"estimator.bandwidth_hz: expected 0 < f < {0.25 / period_s:g} Hz "
+                          f"(a quarter of the servo rate), got {bandwidth_hz:g}")
+    lo, hi = math.log(measurement_noise) - 10, math.log(measurement_noise) + 60
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if velocity_bandwidth_hz(period_s, math.exp(mid), measurement_noise) < bandwidth_hz:
+            lo = mid
+        else:
+            hi = mid
+    return math.exp(0.5 * (lo + hi))
+
+
+class KalmanForce(Kalman):
+    """Kalman (scalars, filterpy equations) with the commanded force as a known input."""
+
+    def __init__(self, period_s: float, process_noise: float, measurement_noise: float,
+                 input_highpass_hz: float = 2.0) -> None:
+        super().__init__(period_s, process_noise, measurement_noise)
+        self.highpass_hz = input_highpass_hz
+        self.alpha = 1.0 - math.exp(-2.0 * math.pi * input_highpass_hz * period_s)
+
+    def bind(self, ctx) -> None:
+        dev = ctx.device
+        inertia = getattr(dev, "axis_inertia", None)
+        if inertia is None:  # generic device: the joint-space inertia diagonal at the sensed dofs
+            inertia = [float(v) for v in np.asarray(dev.data.qM if hasattr(dev.data, "qM")
+                                                     else dev.model.dof_M0)[dev.dof_adr]]
+        t = self.t
+        self.g = [(-0.5 * t * t / m, t / m) for m in inertia]
+        self.ubar: list[float] | None = None
+
+    def feed(self, u: Sequence[float]) -> None:
+        """The command for the next interval: its high-passed part drives the model."""
+        ub = self.ubar
+        if ub is None:  # start from rest: the first command is all static load
+            self.ubar = ub = list(u)
+        a = self.alpha
+        for i, (s, (g0, g1), ui) in enumerate(zip(self.state, self.g, u)):
+            b = ub[i] + a * (ui - ub[i])
+            ub[i] = b
+            s[0] += g0 * (ui - b)
+            s[1] += g1 * (ui - b)
+
+    @property
+    def position(self) -> list[float]:
+        return [s[0] for s in self.state]
+
+
+@estimators.register
+class KalmanForceParams(Block):
+    """`[estimator] type = "kalman_force"`: pure-inertia Kalman per axis with the commanded
+    force as input. Give `bandwidth_hz` (default 25, Berkelman Sec. 5) or `process_noise`."""
+
+    type: Literal["kalman_force"]
+    bandwidth_hz: Annotated[float, Field(gt=0)] | None = 25.0
+    process_noise: Annotated[float, Field(gt=0)] | None = None
+    measurement_noise: Annotated[float, Field(gt=0)] = 1e-12
+    input_highpass_hz: Annotated[float, Field(ge=0)] = 2.0
+
+    def build(self, period_s: float, resolution: Sequence[float], noise_std: float) -> KalmanForce:
+        r = self.measurement_noise
+        q = self.process_noise if self.process_noise is not None else \
+            tune_process_noise(period_s, r, self.bandwidth_hz or 25.0)
+        return KalmanForce(period_s, q, r, self.input_highpass_hz)

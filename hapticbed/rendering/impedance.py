@@ -1,0 +1,157 @@
+"""Cartesian PD impedance per axis for a 6-DOF device (Berkelman, Butler & Hollis 1995, Sec. 3):
+
+    w_i = ff_i + Kp_i (s_i - x_i) + Kd_i (s'_i - v_i),   i in (x, y, z, rx, ry, rz)
+
+with the weight feed-forward ff = (0, 0, m g, 0, 0, 0) ("a feedforward term cancels the weight
+of the flotor"), setpoint s and its rate s' (the reference enters both terms, as in a PD on the
+error), gains and setpoints attributes that a subclass (an emulation) may switch every tick in
+`update(t, x, v)` ("appropriate selection and switching of these control parameters alone are
+sufficient to perform all of the haptic simulations").
+
+Remote centre of compliance: with a compliance centre r (flotor frame, small rotations) the
+gains and setpoints are those of the tool point p_c = p + theta x r; the tool wrench (F, tau_c)
+is carried back to the flotor centre as (F, tau_c + r x F) -- the paper's "matrix transformations
+to the control setpoints and feedback gains".
+
+The paper's maximum gains (Sec. 5): 23 N/mm, 0.83 N m/deg; 0.165 N s/mm, 0.0047 N m s/deg.
+A stepped-sine `excitation` on one axis's setpoint serves the frequency-response measurement.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from hapticbed.registry import Block, ConfigError, renderers
+from hapticbed.rendering.base import LoopContext, Renderer
+
+DEG = math.pi / 180.0
+KP_MAX = (23e3, 23e3, 23e3, 0.83 / DEG, 0.83 / DEG, 0.83 / DEG)  # N/m, N m/rad
+KD_MAX = (165.0, 165.0, 165.0, 0.0047 / DEG, 0.0047 / DEG, 0.0047 / DEG)  # N s/m, N m s/rad
+Vec6 = tuple[float, float, float, float, float, float]
+Vec3 = tuple[float, float, float]
+
+
+class Excitation(BaseModel):
+    """Stepped sines on one axis's setpoint: after `settle_s`, each frequency runs `cycles`
+    periods (at least `min_block_s`) with amplitude `amplitude` (m or rad)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    axis: Annotated[int, Field(ge=0, le=5)] = 2
+    amplitude: Annotated[float, Field(gt=0)] = 2e-4
+    frequencies_hz: list[Annotated[float, Field(gt=0)]] = Field(default_factory=lambda: [10.0])
+    cycles: Annotated[int, Field(ge=1)] = 8
+    min_block_s: Annotated[float, Field(ge=0)] = 0.1
+    settle_s: Annotated[float, Field(ge=0)] = 0.1
+
+    def blocks(self) -> list[tuple[float, float, float]]:
+        """(start_s, end_s, frequency_hz) of each sine block; each starts at a zero crossing."""
+        out, t = [], self.settle_s
+        for f in self.frequencies_hz:
+            n = max(self.cycles, math.ceil(self.min_block_s * f))
+            d = n / f
+            out.append((t, t + d, f))
+            t += d
+        return out
+
+
+class ImpedanceParams(Block):
+    """Common fields of the 6-DOF impedance renderers (SI: N/m, N m/rad, N s/m, N m s/rad)."""
+
+    type: Literal["impedance"]
+    stiffness: Vec6 = KP_MAX
+    damping: Vec6 = KD_MAX
+    setpoint: Vec6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    weight_feedforward: bool = True
+    compliance_centre_m: Vec3 = (0.0, 0.0, 0.0)
+    excitation: Excitation | None = None
+
+    def build(self) -> Impedance:
+        return Impedance(self)
+
+
+renderers.register(ImpedanceParams)
+
+
+def cross(a: Sequence[float], b: Sequence[float]) -> list[float]:
+    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+
+
+class Impedance(Renderer):
+    """`[environment] type = "impedance"`: the PD law above; subclasses override `update`."""
+
+    channels: tuple[str, ...] = ()
+
+    def __init__(self, cfg: ImpedanceParams) -> None:
+        self.cfg = cfg
+        self.kp0, self.kd0 = list(cfg.stiffness), list(cfg.damping)
+        self.sp0 = list(cfg.setpoint)
+        self.exc = cfg.excitation
+        self.exc_blocks = cfg.excitation.blocks() if cfg.excitation else []
+
+    def reset(self, ctx: LoopContext) -> None:
+        dev = ctx.device
+        if dev.n_task != 6:
+            raise ConfigError(f"environment.type: expected a 6-DOF device (maglev), got {dev.name!r}")
+        self.period = ctx.period_s
+        weight = float(getattr(dev, "weight_n", 0.0)) if self.cfg.weight_feedforward else 0.0
+        self.ff = [0.0, 0.0, weight, 0.0, 0.0, 0.0]
+        self.mass_kg = float(getattr(dev, "axis_inertia", [1.0])[0])
+        self.inertia = list(getattr(dev, "axis_inertia", [1.0] * 6))
+        self.kp, self.kd = list(self.kp0), list(self.kd0)
+        self.sp, self.vsp = list(self.sp0), [0.0] * 6
+        self.centre = list(self.cfg.compliance_centre_m)
+        self.extra: list[float] | None = None  # one-tick additional wrench (braking impulse)
+        self.last = [0.0] * 6
+
+    # -- hooks ---------------------------------------------------------------------------
+    def update(self, t: float, x: Sequence[float], v: Sequence[float]) -> None:
+        """Switch gains / setpoints / centre for this tick (base: the excitation only)."""
+        if self.exc is not None:
+            self._excite(t)
+
+    def _excite(self, t: float) -> None:
+        a = self.exc.axis
+        s, sd = self.sp0[a], 0.0
+        for t0, t1, f in self.exc_blocks:
+            if t0 <= t < t1:
+                w = 2.0 * math.pi * f
+                s += self.exc.amplitude * math.sin(w * (t - t0))
+                sd = self.exc.amplitude * w * math.cos(w * (t - t0))
+                break
+        self.sp[a], self.vsp[a] = s, sd
+
+    # -- the law ---------------------------------------------------------------------------
+    def force(self, t: float, x: Sequence[float], v: Sequence[float]) -> list[float]:
+        self.update(t, x, v)
+        kp, kd, sp, vsp, ff = self.kp, self.kd, self.sp, self.vsp, self.ff
+        r = self.centre
+        if r[0] == 0.0 and r[1] == 0.0 and r[2] == 0.0:
+            w = [f0 + a * (s - xx) + b * (vs - vv)
+                 for f0, a, b, s, xx, vs, vv in zip(ff, kp, kd, sp, x, vsp, v)]
+        else:
+            th, om = x[3:6], v[3:6]
+            d, dv = cross(th, r), cross(om, r)
+            xc = [x[0] + d[0], x[1] + d[1], x[2] + d[2], th[0], th[1], th[2]]
+            vc = [v[0] + dv[0], v[1] + dv[1], v[2] + dv[2], om[0], om[1], om[2]]
+            wc = [a * (s - xx) + b * (vs - vv) for a, b, s, xx, vs, vv in zip(kp, kd, sp, xc, vsp, vc)]
+            tq = cross(r, wc[0:3])
+            w = [ff[0] + wc[0], ff[1] + wc[1], ff[2] + wc[2],
+                 ff[3] + wc[3] + tq[0], ff[4] + wc[4] + tq[1], ff[5] + wc[5] + tq[2]]
+        if self.extra is not None:
+            w = [a + b for a, b in zip(w, self.extra)]
+            self.extra = None
+        self.last = w
+        return w
+
+    def geometry(self) -> list[dict[str, Any]]:
+        return []
+
+
+def tool_point(x: np.ndarray, centre: Sequence[float]) -> np.ndarray:
+    """(N, 6) poses -> (N, 3) positions of the point `centre` (flotor frame, small angles)."""
+    return x[:, :3] + np.cross(x[:, 3:6], np.asarray(centre, dtype=float))

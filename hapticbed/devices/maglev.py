@@ -105,6 +105,8 @@ class Maglev(Device):
         rotation vector of the grip relative to the home frame), and a force/torque source."""
         spec = self.spec
         self.add_payload(spec, "hand", hand.mass_kg)
+        if hand.mass_kg > 0:
+            spec.body("hand").gravcomp = 1.0  # the arm carries the hand's own weight
         k = [hand.stiffness_n_per_m] * 3 + [hand.rot_stiffness_n_m_per_rad] * 3
         b = [hand.damping_n_s_per_m] * 3 + [hand.rot_damping_n_m_s_per_rad] * 3
         self.hand_damping = b

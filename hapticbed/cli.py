@@ -144,5 +144,9 @@ def bench(duration_s: float, repeat: int) -> None:
     click.echo(b.report(b.run(duration_s, repeat)))
 
 
+from hapticbed.freqresp import command as _freqresp  # noqa: E402
+
+main.add_command(_freqresp)
+
 if __name__ == "__main__":
     main()

@@ -96,6 +96,7 @@ class KalmanForce(Kalman):
     def __init__(self, period_s: float, process_noise: float, measurement_noise: float,
                  input_highpass_hz: float = 2.0) -> None:
         super().__init__(period_s, process_noise, measurement_noise)
+        self.process_noise = process_noise
         self.highpass_hz = input_highpass_hz
         self.alpha = 1.0 - math.exp(-2.0 * math.pi * input_highpass_hz * period_s)
 

@@ -1,0 +1,188 @@
+"""`hapticbed freqresp SCENARIO`: closed-loop position frequency response, simulated and analytic.
+
+Simulated: the scenario's impedance renderer drives one axis's setpoint with stepped sines
+(`[environment.excitation]`); for each block the true position y (MuJoCo qpos at the ticks)
+and the setpoint r are demodulated at the block's frequency over its whole cycles after the
+first `skip_cycles`: H = Y / R.
+
+Analytic (python-control, the same model): per axis
+    plant    P(s) = 1 / ((tau_a s + 1)(m s^2 + b s + k))      amplifier lag, inertia, eddy
+             damping, residual stiffness (models/maglev.xml), discretised with a ZOH at T
+    delay    z^-n (servo.delay_ticks)
+    observer the steady-state Kalman of the run (hapticbed.estimation_model) with the
+             high-passed commanded force as input:
+             x-_(k+1) = F (I - K H) x-_k + F K y_k + G (1 - a)(u_k - ubar_(k-1)),
+             ubar_k = (1 - a) ubar_(k-1) + a u_k,   v_k = [0 1] ((I - K H) x-_k + K y_k)
+    control  u_k = Kp (r_k - y_k) + Kd (r'_k - v_k)
+and H(e^{jwT}) = H_r + j w H_r' (the sine's rate enters the damping term). Sensor
+quantization and noise are left out of the analysis (they are small against the 0.1 mm
+amplitude and average out in the demodulation).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import click
+import control as ct
+import numpy as np
+
+from hapticbed.estimation_model import steady_gain
+
+
+def measure(res, skip_cycles: int = 2) -> tuple[np.ndarray, np.ndarray]:
+    """(frequencies, complex H) from a run whose renderer carries an excitation."""
+    ren = res.renderer
+    exc = ren.exc
+    period = res.scenario.servo_period_s
+    y = res.x_true[:, exc.axis]
+    t = res.t
+    freqs, h = [], []
+    for t0, t1, f in ren.exc_blocks:
+        ts = t0 + skip_cycles / f
+        n_cyc = math.floor((t1 - ts) * f + 1e-9)
+        if n_cyc < 1:
+            continue
+        sel = (t >= ts - 1e-12) & (t < ts + n_cyc / f - 1e-12)
+        if sel.sum() < 4 or t1 > t[-1] + period:
+            continue
+        w = 2 * math.pi * f
+        e = np.exp(-1j * w * (t[sel] - t0))
+        r = exc.amplitude * np.sin(w * (t[sel] - t0))
+        yy = y[sel] - y[sel].mean()
+        h.append(np.sum(yy * e) / np.sum(r * e))
+        freqs.append(f)
+    return np.array(freqs), np.array(h)
+
+
+def axis_plant(device, axis: int) -> tuple[float, float, float, float]:
+    """(inertia, damping, stiffness, amplifier time constant) of one axis from the model."""
+    m = device.model
+    j = device.dof_adr[axis]
+    inertia = device.axis_inertia[axis]
+    tau = float(m.actuator_dynprm[device.motor_ids[0], 0]) if m.actuator_dyntype[device.motor_ids[0]] else 0.0
+    return inertia, float(m.dof_damping[j]), float(m.jnt_stiffness[m.dof_jntid[j]]), tau
+
+
+def analytic(period_s: float, inertia: float, damping: float, stiffness: float, amp_tau_s: float,
+             kp: float, kd: float, kalman_gain, highpass_alpha: float, delay_ticks: int,
+             freqs_hz: np.ndarray, estimator_inertia: float | None = None):
+    """Closed-loop H(e^{jwT}) from setpoint to position, and the closed-loop poles."""
+    t = period_s
+    den = np.polymul([amp_tau_s, 1.0], [inertia, damping, stiffness]) if amp_tau_s > 0 else [inertia, damping, stiffness]
+    plant = ct.c2d(ct.ss(ct.tf([1.0], den)), t, "zoh")
+    k = np.asarray(kalman_gain, dtype=float).reshape(2, 1)
+    fm = np.array([[1.0, t], [0.0, 1.0]])
+    hm = np.array([[1.0, 0.0]])
+    ikh = np.eye(2) - k @ hm
+    me = estimator_inertia if estimator_inertia is not None else inertia
+    g = np.array([[0.5 * t * t], [t]]) / me
+    a = highpass_alpha
+    ao = np.block([[fm @ ikh, -g * (1 - a)], [np.zeros((1, 2)), np.array([[1 - a]])]])
+    bo = np.block([[fm @ k, g * (1 - a)], [np.zeros((1, 1)), np.array([[a]])]])
+    co = np.hstack([(np.array([[0.0, 1.0]]) @ ikh), np.zeros((1, 1))])
+    do = np.array([[float(k[1, 0]), 0.0]])
+    obs = ct.ss(ao, bo, co, do, t, inputs=["y", "u"], outputs=["v"], name="observer")
+    plant = ct.ss(plant.A, plant.B, plant.C, plant.D, t, inputs=["ua"], outputs=["y"], name="plant")
+    ctrl = ct.ss([], [], [], [[kp, kd, -kp, -kd]], t, inputs=["r", "rd", "y", "v"], outputs=["u"], name="ctrl")
+    if delay_ticks > 0:
+        zinv = ct.tf([1.0], [1.0] + [0.0] * delay_ticks, t)
+        dl = ct.ss(zinv, inputs=["u"], outputs=["ua"], name="delay")
+    else:
+        dl = ct.ss([], [], [], [[1.0]], t, inputs=["u"], outputs=["ua"], name="delay")
+    cl = ct.interconnect([plant, obs, ctrl, dl], inplist=["r", "rd"], outlist=["y"])
+    z = np.exp(2j * np.pi * np.asarray(freqs_hz) * t)
+    w = 2j * np.pi * np.asarray(freqs_hz)
+    a_, b_, c_, d_ = (np.asarray(cl.A), np.asarray(cl.B), np.asarray(cl.C), np.asarray(cl.D))
+    eye = np.eye(a_.shape[0])
+    h = np.array([(c_ @ np.linalg.solve(zz * eye - a_, b_) + d_)[0] for zz in z])  # C (zI-A)^-1 B + D
+    return h[:, 0] + w * h[:, 1], np.linalg.eigvals(a_)
+
+
+def for_run(res, freqs_hz: np.ndarray):
+    """The analytic response of a run's own model, gains, estimator and delay."""
+    s, dev, ren = res.scenario, res.device, res.renderer
+    ax = ren.exc.axis
+    est = s.estimator.build(s.servo_period_s, [0.0] * 6, 0.0)  # the run's estimator, rebuilt
+    gain = steady_gain(s.servo_period_s, est.process_noise, est.r)
+    inertia, b, k, tau = axis_plant(dev, ax)
+    plant_inertia = inertia + (s.device.payload_kg if ax < 3 else 0.0)
+    return analytic(s.servo_period_s, plant_inertia, b, k, tau, ren.kp0[ax], ren.kd0[ax], gain,
+                    getattr(est, "alpha", 1.0), s.servo.delay_ticks, freqs_hz, estimator_inertia=inertia)
+
+
+def run(scenario, sets: dict | None = None) -> dict:
+    """Simulate the scenario and compute the analytic response at the excited frequencies."""
+    from hapticbed.loop import Loop
+
+    s = scenario.with_(**sets) if sets else scenario
+    res = Loop(s).run()
+    freqs, h_sim = measure(res)
+    h_an, poles = for_run(res, freqs)
+    dc = abs(h_sim[0]) if len(h_sim) else 1.0
+    return {"scenario": s, "result": res, "freqs_hz": freqs, "sim": h_sim, "analytic": h_an,
+            "poles_max_abs": float(np.abs(poles).max()), "dc_gain": dc,
+            "diverged_at_s": res.diverged_at_s}
+
+
+def bode_png(runs: list[tuple[str, dict]], path: Path, title: str) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (a1, a2) = plt.subplots(2, 1, sharex=True, figsize=(7, 6))
+    for label, r in runs:
+        f = r["freqs_hz"]
+        fa = np.geomspace(f.min(), f.max(), 300) if len(f) else f
+        ha, _ = for_run(r["result"], fa) if len(f) else (f, None)
+        line = a1.semilogx(fa, 20 * np.log10(np.abs(ha)), "-", label=f"{label} analytic (python-control)")[0]
+        a2.semilogx(fa, np.degrees(np.unwrap(np.angle(ha))), "-", color=line.get_color())
+        ok = np.isfinite(r["sim"])
+        a1.semilogx(f[ok], 20 * np.log10(np.abs(r["sim"][ok])), "o", color=line.get_color(),
+                    label=f"{label} simulated (stepped sines)")
+        a2.semilogx(f[ok], np.degrees(np.unwrap(np.angle(r["sim"][ok]))), "o", color=line.get_color())
+    a1.axhspan(-3, 3, color="0.9", zorder=0)
+    a1.axvline(50, color="0.6", ls=":")
+    a1.set_ylabel("|z / z_setpoint| (dB)")
+    a1.set_ylim(-30, 15)
+    a1.legend(fontsize=7)
+    a1.set_title(title, fontsize=9)
+    a2.set_ylabel("phase (deg)")
+    a2.set_xlabel("frequency (Hz)")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+@click.command(name="freqresp")
+@click.argument("scenario_file", type=click.Path(dir_okay=False))
+@click.option("--out", "out_dir", default="runs", show_default=True, type=click.Path(file_okay=False))
+@click.option("--set", "sets", multiple=True, metavar="KEY=VALUE")
+@click.option("--compare-rate", "compare_hz", type=float, default=None,
+              help="Also run at this servo rate (e.g. 200 for the UBC wrist).")
+def command(scenario_file: str, out_dir: str, sets: tuple[str, ...], compare_hz: float | None) -> None:
+    """Closed-loop position response of SCENARIO_FILE's excited axis: simulated vs analytic, Bode PNG."""
+    from hapticbed.cli import prepare
+
+    s, _ = prepare(scenario_file, sets)
+    if getattr(s.environment, "excitation", None) is None:
+        from hapticbed.cli import fail
+
+        fail(f"{scenario_file}: environment.excitation: expected an [environment.excitation] table")
+    runs = [(f"{s.servo.rate_hz:g} Hz", run(s))]
+    if compare_hz:
+        runs.append((f"{compare_hz:g} Hz", run(s, {"servo.rate_hz": compare_hz})))
+    for label, r in runs:
+        click.echo(f"{label}: DC gain {r['dc_gain']:.3f}, analytic closed-loop max |pole| "
+                   f"{r['poles_max_abs']:.4f}" + (f", DIVERGED at {r['diverged_at_s']:.3f} s" if r["diverged_at_s"] else ""))
+        for f, hs, ha in zip(r["freqs_hz"], r["sim"], r["analytic"]):
+            click.echo(f"  {f:7.1f} Hz  sim {20 * math.log10(abs(hs)):7.2f} dB  analytic "
+                       f"{20 * math.log10(abs(ha)):7.2f} dB  diff {20 * math.log10(abs(hs) / abs(ha)):6.2f} dB")
+    p = bode_png(runs, Path(out_dir) / f"{s.name}_bode.png",
+                 f"{s.name}: Kp={runs[0][1]['result'].renderer.kp0[s.environment.excitation.axis]:g}, "
+                 f"Kd={runs[0][1]['result'].renderer.kd0[s.environment.excitation.axis]:g}")
+    click.echo(f"wrote {p}")

@@ -31,6 +31,18 @@ BENCH_SCENARIO = {
         {"kind": "approach", "direction": [0.0, 1.0], "speed_m_per_s": 0.05, "duration_s": 3.0}]},
 }
 
+# The maglev flotor at the paper's maximum gains with its pose sensor, model-based Kalman and
+# Lorentz allocator (issue 4); `hapticbed bench` reports it next to the five-bar.
+MAGLEV_SCENARIO = {
+    "name": "bench_maglev_hover",
+    "description": "Benchmark: maglev flotor hovering under 6-axis PD, kalman_force, lorentz allocation.",
+    "duration_s": 3.0,
+    "device": {"model": "maglev"},
+    "estimator": {"type": "kalman_force", "bandwidth_hz": 25.0},
+    "actuation": {"type": "lorentz"},
+    "environment": {"type": "impedance"},
+}
+
 
 def run(duration_s: float = 3.0, repeat: int = 3, case: dict | None = None) -> dict:
     from hapticbed.loop import Loop

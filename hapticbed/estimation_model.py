@@ -57,17 +57,18 @@ def estimator_tf(period_s: float, gain: Sequence[float], freqs_hz: np.ndarray) -
     k = np.asarray(gain, dtype=float).reshape(2, 1)
     f = np.array([[1.0, t], [0.0, 1.0]])
     a = (np.eye(2) - k @ np.array([[1.0, 0.0]])) @ f
-    out = np.empty((2, len(freqs_hz)), dtype=complex)
-    for i, fr in enumerate(freqs_hz):
-        zi = np.exp(-2j * math.pi * fr * t)
-        out[:, i] = np.linalg.solve(np.eye(2) - a * zi, k).ravel()
-    return out[0], out[1]
+    zi = np.exp(-2j * math.pi * np.asarray(freqs_hz, dtype=float) * t)
+    # (I - A z^-1)^-1 K for the 2 x 2 case, vectorised over frequency (adjugate / determinant)
+    m00, m01, m10, m11 = 1 - a[0, 0] * zi, -a[0, 1] * zi, -a[1, 0] * zi, 1 - a[1, 1] * zi
+    det = m00 * m11 - m01 * m10
+    k0, k1 = k[0, 0], k[1, 0]
+    return (m11 * k0 - m01 * k1) / det, (-m10 * k0 + m00 * k1) / det
 
 
 def velocity_bandwidth_hz(period_s: float, process_noise: float, measurement_noise: float) -> float:
     """Lowest frequency where |v_est / (j w y)| of the input-free filter falls 3 dB."""
     g = steady_gain(period_s, process_noise, measurement_noise)
-    f = np.geomspace(0.1, 0.5 / period_s, 2000)
+    f = np.geomspace(0.1, 0.5 / period_s, 4000)
     _, hv = estimator_tf(period_s, g, f)
     ratio = np.abs(hv) / (2 * math.pi * f)
     bad = np.flatnonzero(ratio < 10 ** (-3 / 20))

@@ -40,6 +40,8 @@ def measure(res, skip_cycles: int = 2) -> tuple[np.ndarray, np.ndarray]:
     t = res.t
     freqs, h = [], []
     for t0, t1, f in ren.exc_blocks:
+        if f >= 0.45 / period:  # at or near the Nyquist rate a sampled sine says nothing
+            continue
         ts = t0 + skip_cycles / f
         n_cyc = math.floor((t1 - ts) * f + 1e-9)
         if n_cyc < 1:

@@ -79,6 +79,9 @@ def _geoms(m: mujoco.MjModel, body: int) -> list:
         elif typ == mujoco.mjtGeom.mjGEOM_SPHERE:
             shapes.append(rr.Ellipsoids3D(centers=[pos], half_sizes=[[size[0]] * 3], colors=[color],
                                           fill_mode="solid"))
+        elif typ == mujoco.mjtGeom.mjGEOM_CYLINDER:  # centred on geom_pos along local z
+            shapes.append(rr.Cylinders3D(lengths=[2 * size[1]], radii=[size[0]], centers=[pos],
+                                         quaternions=[quat], colors=[color]))
         elif typ == mujoco.mjtGeom.mjGEOM_BOX:
             shapes.append(rr.Boxes3D(centers=[pos], half_sizes=[size], quaternions=[quat],
                                      colors=[color], fill_mode="solid"))

@@ -1,0 +1,142 @@
+"""The maglev paper's figures from their scenarios (Berkelman, Butler & Hollis 1995), as PNGs:
+
+    Fig. 3  closed-loop vertical position response (hapticbed.freqresp, maglev_freqresp)
+    Fig. 4  position from the sensor and from the estimator (maglev_estimator)
+    Fig. 5  force magnitude over the 1 mm square virtual box (maglev_box)
+    Fig. 6  position and force during a collision with a stiff surface (maglev_collision)
+
+Run: `python -m hapticbed.maglev_figures [OUT_DIR] [--short]`. The estimator trace is replayed
+offline from the run's measured poses and commanded wrenches through a fresh copy of the run's
+estimator: the same deterministic equations the loop ran, so the trace is what it used.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from hapticbed import scenario
+from hapticbed.loop import Loop
+
+SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
+GRIP_M = 0.04857  # models/maglev.xml: top of the ball grip above the centre of mass
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def estimator_trace(res) -> np.ndarray:
+    """(N, 6) position estimates the loop's estimator held at each tick."""
+    s = res.scenario
+    est = s.estimator.build(s.servo_period_s, [0.0] * 6, 0.0)
+    if hasattr(est, "bind"):
+        class Ctx:
+            device = res.device
+
+        est.bind(Ctx)
+    est.reset(res.q_meas[0].tolist())
+    out = np.empty_like(res.q_meas)
+    feed = getattr(est, "feed", None)
+    for k in range(len(res.t)):
+        est.update(res.q_meas[k].tolist())
+        out[k] = [st[0] for st in est.state]
+        if feed is not None:
+            feed(res.tau_cmd[k].tolist())
+    return out
+
+
+def fig4(out: Path, duration_s: float | None = None) -> Path:
+    s = scenario.load(SCENARIOS / "maglev_estimator.toml")
+    if duration_s:
+        s = s.with_(duration_s=duration_s)
+    res = Loop(s).run()
+    xe = estimator_trace(res)
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    ax.plot(res.t, res.x_meas[:, 0] * 1e6, "--", lw=0.8, label="sensor (1 um, 1 um RMS noise)")
+    ax.plot(res.t, xe[:, 0] * 1e6, "-", lw=1.4, label="estimator (pure inertia + force input, 25 Hz)")
+    ax.plot(res.t, res.x_true[:, 0] * 1e6, ":", lw=1.0, color="k", label="true")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("x (um)")
+    ax.set_title("maglev_estimator: 0.1 N 5 Hz disturbance (cf. Berkelman et al. Fig. 4)", fontsize=9)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    p = out / "maglev_fig4_estimator.png"
+    fig.savefig(p, dpi=120)
+    plt.close(fig)
+    return p
+
+
+def fig5(out: Path, duration_s: float | None = None) -> Path:
+    s = scenario.load(SCENARIOS / "maglev_box.toml")
+    if duration_s:
+        s = s.with_(duration_s=duration_s)
+    res = Loop(s).run()
+    x = res.x_true
+    gx, gy = x[:, 0] + GRIP_M * x[:, 4], x[:, 1] - GRIP_M * x[:, 3]
+    f = res.channels["wall_force_n"]
+    plt = _plt()
+    fig = plt.figure(figsize=(6, 5))
+    ax = fig.add_subplot(projection="3d")
+    ax.plot(gx * 1e3, gy * 1e3, f, lw=0.5)
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("y (mm)")
+    ax.set_zlabel("|F| (N)")
+    ax.set_title(f"maglev_box: 1 mm square virtual box, {res.t[-1]:.0f} s by hand (cf. Fig. 5)", fontsize=9)
+    fig.tight_layout()
+    p = out / "maglev_fig5_box.png"
+    fig.savefig(p, dpi=120)
+    plt.close(fig)
+    return p
+
+
+def fig6(out: Path) -> Path:
+    res = Loop(scenario.load(SCENARIOS / "maglev_collision.toml")).run()
+    x = res.x_true
+    gx = x[:, 0] + GRIP_M * x[:, 4]
+    plt = _plt()
+    fig, (a1, a2) = plt.subplots(2, 1, sharex=True, figsize=(7, 5))
+    a1.plot(res.t, gx * 1e3)
+    a1.axhline(res.scenario.environment.offset_m * 1e3, color="r", lw=0.8, ls="--", label="surface")
+    a1.set_ylabel("grip x (mm)")
+    a1.legend(fontsize=7)
+    a2.plot(res.t, -res.f_cmd[:, 0], label="rendered wall force")
+    a2.plot(res.t, res.hand_force[:, 0], lw=0.8, label="hand force")
+    a2.set_ylabel("force (N)")
+    a2.set_xlabel("time (s)")
+    a2.legend(fontsize=7)
+    a1.set_title("maglev_collision: 50 mm/s into a 23 N/mm wall (cf. Fig. 6)", fontsize=9)
+    fig.tight_layout()
+    p = out / "maglev_fig6_collision.png"
+    fig.savefig(p, dpi=120)
+    plt.close(fig)
+    return p
+
+
+def fig3(out: Path) -> Path:
+    from hapticbed import freqresp
+
+    s = scenario.load(SCENARIOS / "maglev_freqresp.toml")
+    runs = [("1 kHz", freqresp.run(s))]
+    return freqresp.bode_png(runs, out / "maglev_fig3_bode.png",
+                             "maglev_freqresp: vertical axis at 23 N/mm, 0.165 N s/mm (cf. Fig. 3)")
+
+
+def main(argv: list[str]) -> None:
+    out = Path(argv[0]) if argv and not argv[0].startswith("-") else Path("runs/figures")
+    short = "--short" in argv
+    out.mkdir(parents=True, exist_ok=True)
+    for p in (fig4(out), fig5(out, 4.0 if short else None), fig6(out), fig3(out)):
+        print(f"wrote {p}")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])

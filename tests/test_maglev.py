@@ -341,9 +341,21 @@ def test_frequency_response_sim_matches_analysis_and_shows_the_200_hz_limit():
 def test_recording_has_the_flotor_pose_and_wrench(tmp_path):
     from hapticbed import record
 
-    res = run("maglev_hover", duration_s=0.05)
+    import rerun as rr
+
+    res = run("maglev_stiff_wall", duration_s=0.05)
     p = record.write(res, tmp_path / "m.rrd")
-    assert p.stat().st_size > 1000
+    schema = rr.chunk.RrdReader(str(p)).store().schema()
+    paths = {str(c.entity_path) for c in schema.component_columns()}
+    # the flotor's pose in 3D, the wrench (force arrow + the six components), the wall
+    assert {"/world/bodies/flotor", "/world/handle_force", "/force/applied/z", "/force/applied/rz",
+            "/world/environment/wall0"} <= paths
+
+
+def test_same_seed_same_run():
+    a = Loop(scenario.load(SCN / "maglev_stiff_wall.toml").with_(duration_s=0.1)).run()
+    b = Loop(scenario.load(SCN / "maglev_stiff_wall.toml").with_(duration_s=0.1)).run()
+    assert np.array_equal(a.qpos, b.qpos) and np.array_equal(a.u_cmd, b.u_cmd)
 
 
 def test_bench_ratio_reported(capsys):

@@ -339,9 +339,9 @@ def test_frequency_response_sim_matches_analysis_and_shows_the_200_hz_limit():
 
 # ------------------------------------------------------------------- recording and bench
 def test_recording_has_the_flotor_pose_and_wrench(tmp_path):
-    from hapticbed import record
-
     import rerun as rr
+
+    from hapticbed import record
 
     res = run("maglev_stiff_wall", duration_s=0.05)
     p = record.write(res, tmp_path / "m.rrd")
@@ -365,3 +365,20 @@ def test_bench_ratio_reported(capsys):
     with capsys.disabled():
         print("\n" + bench.report(r))
     assert r["ratio"] > 0
+
+
+def test_gains_and_setpoints_switch_every_tick():
+    s = scenario.load(SCN / "maglev_hover.toml").with_(duration_s=0.4)
+    lp = Loop(s)
+    ren = lp.renderer
+
+    def switch(k: int, t: float) -> None:  # every tick: the setpoint follows a 1 mm/s ramp in y
+        ren.set_setpoint([0.0, 1e-3 * (t + 1e-3), 0.0, 0.0, 0.0, 0.0], [0.0, 1e-3, 0.0, 0.0, 0.0, 0.0])
+        if k == 200:
+            ren.set_gains(stiffness=[23e3, 23e3, 2300.0, 47.555, 47.555, 47.555])
+
+    res = lp.run(on_tick=switch)
+    y = res.x_true[:, 1]
+    # the stiff y axis tracks the ramp (lag ~ Kd v / Kp ~ 7 nm), ending near 0.4 um
+    assert y[-1] == pytest.approx(1e-3 * res.t[-1], abs=3e-6)
+    assert ren.kp[2] == 2300.0

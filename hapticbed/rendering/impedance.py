@@ -108,6 +108,23 @@ class Impedance(Renderer):
         self.extra: list[float] | None = None  # one-tick additional wrench (braking impulse)
         self.last = [0.0] * 6
 
+    # -- switching (any time between ticks: from `update`, an on_tick hook, or a host) ----
+    def set_gains(self, stiffness: Sequence[float] | None = None, damping: Sequence[float] | None = None) -> None:
+        """New per-axis gains from the next tick on (tool-point frame when a centre is set)."""
+        if stiffness is not None:
+            self.kp[:] = stiffness
+        if damping is not None:
+            self.kd[:] = damping
+
+    def set_setpoint(self, setpoint: Sequence[float], rate: Sequence[float] | None = None) -> None:
+        """New setpoint (and its rate) from the next tick on."""
+        self.sp[:] = setpoint
+        self.vsp[:] = rate if rate is not None else [0.0] * 6
+
+    def set_compliance_centre(self, centre_m: Sequence[float]) -> None:
+        """Move the remote centre of compliance (flotor frame) from the next tick on."""
+        self.centre[:] = centre_m
+
     # -- hooks ---------------------------------------------------------------------------
     def update(self, t: float, x: Sequence[float], v: Sequence[float]) -> None:
         """Switch gains / setpoints / centre for this tick (base: the excitation only)."""

@@ -13,6 +13,7 @@ Entity layout (timeline `sim`, a duration in seconds):
     /contact/depth                       m (> 0 inside the environment)
     /channels/<name>                     renderer-specific signals (e.g. PO/PC energy)
     /world/...                           bodies (transforms per frame), wall, force arrow
+                                         (6-DOF: also the torque arrow /world/handle_torque)
     /meta/scenario, /meta/versions, /meta/metrics   text documents
 """
 
@@ -29,6 +30,7 @@ import rerun.blueprint as rrb
 
 AXES = ("x", "y", "z", "rx", "ry", "rz")
 FORCE_SCALE_M_PER_N = 0.002  # arrow length per newton in the 3D view
+TORQUE_SCALE_M_PER_N_M = 0.05  # arrow length per newton metre (6-DOF devices)
 
 
 def versions() -> dict[str, str]:
@@ -125,6 +127,12 @@ def _bodies(rec, res, times_hz: float) -> None:
     vec = (f @ axes) * FORCE_SCALE_M_PER_N
     rr.send_columns("/world/handle_force", indexes=[times],
                     columns=rr.Arrows3D.columns(origins=hp, vectors=vec), recording=rec)
+    for i, shape in enumerate(_geoms(m, 0)):  # fixed parts (e.g. the maglev stator)
+        rec.log(f"/world/fixed/geom{i}", shape, static=True)
+    if res.device.n_task == 6:  # 6-DOF: the torque half of the wrench, drawn at the grip
+        tq = res.f_applied[idx][:, 3:6] * TORQUE_SCALE_M_PER_N_M
+        rr.send_columns("/world/handle_torque", indexes=[times],
+                        columns=rr.Arrows3D.columns(origins=hp, vectors=tq), recording=rec)
 
 
 def _environment(rec, res) -> None:

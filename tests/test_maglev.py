@@ -348,7 +348,8 @@ def test_recording_has_the_flotor_pose_and_wrench(tmp_path):
     schema = rr.chunk.RrdReader(str(p)).store().schema()
     paths = {str(c.entity_path) for c in schema.component_columns()}
     # the flotor's pose in 3D, the wrench (force arrow + the six components), the wall
-    assert {"/world/bodies/flotor", "/world/handle_force", "/force/applied/z", "/force/applied/rz",
+    assert {"/world/bodies/flotor", "/world/handle_force", "/world/handle_torque",
+            "/force/applied/z", "/force/applied/rz",
             "/world/environment/wall0"} <= paths
 
 

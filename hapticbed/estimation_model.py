@@ -95,9 +95,12 @@ class KalmanForce(Kalman):
     """Kalman (scalars, filterpy equations) with the commanded force as a known input."""
 
     def __init__(self, period_s: float, process_noise: float, measurement_noise: float,
-                 input_highpass_hz: float = 2.0) -> None:
+                 input_highpass_hz: float = 2.0, lookahead_ticks: float = 0.0) -> None:
         super().__init__(period_s, process_noise, measurement_noise)
         self.process_noise = process_noise
+        self.lookahead_s = lookahead_ticks * period_s
+        if lookahead_ticks > 0:  # the loop then controls on the predicted pose
+            self.control_position = self._predicted
         self.highpass_hz = input_highpass_hz
         self.alpha = 1.0 - math.exp(-2.0 * math.pi * input_highpass_hz * period_s)
 
@@ -127,6 +130,12 @@ class KalmanForce(Kalman):
     def position(self) -> list[float]:
         return [s[0] for s in self.state]
 
+    def _predicted(self) -> list[float]:
+        """Pose predicted `lookahead` ahead, x + c v: Berkelman Sec. 5, "the velocity and
+        position data predicted by the estimator reduce the effects of computation delays"."""
+        c = self.lookahead_s
+        return [s[0] + c * s[1] for s in self.state]
+
 
 @estimators.register
 class KalmanForceParams(Block):
@@ -138,9 +147,12 @@ class KalmanForceParams(Block):
     process_noise: Annotated[float, Field(gt=0)] | None = None
     measurement_noise: Annotated[float, Field(gt=0)] = 1e-12
     input_highpass_hz: Annotated[float, Field(ge=0)] = 2.0
+    # > 0: the controller uses the estimator's pose predicted this many ticks ahead instead of
+    # the raw sensor (1 tick compensates the zero-order hold and computation delay)
+    control_lookahead_ticks: Annotated[float, Field(ge=0, le=5)] = 0.0
 
     def build(self, period_s: float, resolution: Sequence[float], noise_std: float) -> KalmanForce:
         r = self.measurement_noise
         q = self.process_noise if self.process_noise is not None else \
             tune_process_noise(period_s, r, self.bandwidth_hz or 25.0)
-        return KalmanForce(period_s, q, r, self.input_highpass_hz)
+        return KalmanForce(period_s, q, r, self.input_highpass_hz, self.control_lookahead_ticks)

@@ -10,7 +10,8 @@ Analytic (python-control, the same model): per axis
              damping, residual stiffness (models/maglev.xml), discretised with a ZOH at T
     delay    z^-n (servo.delay_ticks)
     observer the steady-state Kalman of the run (hapticbed.estimation_model) with the
-             high-passed commanded force as input:
+             high-passed commanded force as input (and, with control_lookahead_ticks, the
+             controller's position x_post + c v_post instead of y):
              x-_(k+1) = F (I - K H) x-_k + F K y_k + G (1 - a)(u_k - ubar_(k-1)),
              ubar_k = (1 - a) ubar_(k-1) + a u_k,   v_k = [0 1] ((I - K H) x-_k + K y_k)
     control  u_k = Kp (r_k - y_k) + Kd (r'_k - v_k)
@@ -69,7 +70,7 @@ def axis_plant(device, axis: int) -> tuple[float, float, float, float]:
 
 def analytic(period_s: float, inertia: float, damping: float, stiffness: float, amp_tau_s: float,
              kp: float, kd: float, kalman_gain, highpass_alpha: float, delay_ticks: int,
-             freqs_hz: np.ndarray, estimator_inertia: float | None = None):
+             freqs_hz: np.ndarray, estimator_inertia: float | None = None, lookahead_s: float | None = None):
     """Closed-loop H(e^{jwT}) from setpoint to position, and the closed-loop poles."""
     t = period_s
     den = np.polymul([amp_tau_s, 1.0], [inertia, damping, stiffness]) if amp_tau_s > 0 else [inertia, damping, stiffness]
@@ -85,9 +86,16 @@ def analytic(period_s: float, inertia: float, damping: float, stiffness: float, 
     bo = np.block([[fm @ k, g * (1 - a)], [np.zeros((1, 1)), np.array([[a]])]])
     co = np.hstack([(np.array([[0.0, 1.0]]) @ ikh), np.zeros((1, 1))])
     do = np.array([[float(k[1, 0]), 0.0]])
-    obs = ct.ss(ao, bo, co, do, t, inputs=["y", "u"], outputs=["v"], name="observer")
+    outputs = ["v"]
+    if lookahead_s is not None:  # the controller's position: x_post + c v_post
+        cx = np.hstack([np.array([[1.0, lookahead_s]]) @ ikh, np.zeros((1, 1))])
+        co = np.vstack([co, cx])
+        do = np.vstack([do, [[float(k[0, 0] + lookahead_s * k[1, 0]), 0.0]]])
+        outputs = ["v", "yc"]
+    obs = ct.ss(ao, bo, co, do, t, inputs=["y", "u"], outputs=outputs, name="observer")
     plant = ct.ss(plant.A, plant.B, plant.C, plant.D, t, inputs=["ua"], outputs=["y"], name="plant")
-    ctrl = ct.ss([], [], [], [[kp, kd, -kp, -kd]], t, inputs=["r", "rd", "y", "v"], outputs=["u"], name="ctrl")
+    ctrl = ct.ss([], [], [], [[kp, kd, -kp, -kd]], t, inputs=["r", "rd", "y" if lookahead_s is None else "yc", "v"],
+                 outputs=["u"], name="ctrl")
     if delay_ticks > 0:
         zinv = ct.tf([1.0], [1.0] + [0.0] * delay_ticks, t)
         dl = ct.ss(zinv, inputs=["u"], outputs=["ua"], name="delay")
@@ -106,12 +114,22 @@ def for_run(res, freqs_hz: np.ndarray):
     """The analytic response of a run's own model, gains, estimator and delay."""
     s, dev, ren = res.scenario, res.device, res.renderer
     ax = ren.exc.axis
-    est = s.estimator.build(s.servo_period_s, [0.0] * 6, 0.0)  # the run's estimator, rebuilt
-    gain = steady_gain(s.servo_period_s, est.process_noise, est.r)
+    t = s.servo_period_s
+    est = s.estimator.build(t, [0.0] * 6, 0.0)  # the run's estimator, rebuilt
     inertia, b, k, tau = axis_plant(dev, ax)
     plant_inertia = inertia + (s.device.payload_kg if ax < 3 else 0.0)
-    return analytic(s.servo_period_s, plant_inertia, b, k, tau, ren.kp0[ax], ren.kd0[ax], gain,
-                    getattr(est, "alpha", 1.0), s.servo.delay_ticks, freqs_hz, estimator_inertia=inertia)
+    if hasattr(est, "process_noise"):  # kalman_force: the model-based filter
+        gain, alpha, inertia_e = steady_gain(t, est.process_noise, est.r), est.alpha, inertia
+    elif hasattr(est, "q11"):  # plain constant-velocity Kalman: q11 = q T^2 (filterpy's Q), no input
+        gain, alpha, inertia_e = steady_gain(t, est.q11 / t**2, est.r), 1.0, math.inf
+    elif type(est).__name__ == "BackwardDifference":  # x = y, v = (y_k - y_(k-1)) / T
+        gain, alpha, inertia_e = [1.0, 1.0 / t], 1.0, math.inf
+    else:
+        raise ValueError(f"freqresp: no analytic model of the {type(est).__name__} estimator")
+    look = getattr(est, "lookahead_s", 0.0)
+    return analytic(t, plant_inertia, b, k, tau, ren.kp0[ax], ren.kd0[ax], gain, alpha,
+                    s.servo.delay_ticks, freqs_hz, estimator_inertia=inertia_e,
+                    lookahead_s=look if look > 0 else None)
 
 
 def run(scenario, sets: dict | None = None) -> dict:

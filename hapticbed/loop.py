@@ -158,6 +158,7 @@ class Loop:
 
         read, est = self.sensor.read, self.estimator.update
         feed = getattr(self.estimator, "feed", None)  # estimators that use the commanded force
+        est_q = getattr(self.estimator, "control_position", None)  # control on the estimated pose
         kin, jt = dev.kinematics, dev.joint_torque
         force, allocate = self.renderer.force, self.allocator.allocate
         delay = actuation.DelayLine(s.servo.delay_ticks, nm).push
@@ -181,7 +182,7 @@ class Loop:
             log_f.append(daf.tolist())
             q = read(qp, k)
             qd = est(q)
-            x, v, jm = kin(q, qd)
+            x, v, jm = kin(q if est_q is None else est_q(), qd)
             f = force(t, x, v)
             tau = jt(jm, f)
             if feed is not None:

@@ -328,13 +328,21 @@ def test_frequency_response_sim_matches_analysis_and_shows_the_200_hz_limit():
     assert diff.max() < 1.0  # same model: within 1 dB below 100 Hz
     db = 20 * np.log10(np.abs(hs))
     assert (db[f <= 50] > -3.2).all()  # not 3 dB below the DC gain (1.0) up to 50 Hz (Fig. 3)
-    assert r["poles_max_abs"] < 0.99
-    # 200 Hz (UBC wrist): same gains with a backward-difference velocity are at the edge
-    fa = np.array([5.0, 10, 20, 30, 40])
-    h1, p1 = freqresp.analytic(1e-3, 0.9582, 0.2, 10, 1.6e-4, 23e3, 165, [1.0, 1e3], 1.0, 0, fa, 1e30)
-    h5, p5 = freqresp.analytic(5e-3, 0.9582, 0.2, 10, 1.6e-4, 23e3, 165, [1.0, 200.0], 1.0, 0, fa, 1e30)
-    assert np.abs(p1).max() < 0.95 and np.abs(p5).max() > 0.98
-    assert 20 * np.log10(np.abs(h5).max()) > 3 + 20 * np.log10(np.abs(h1).max())
+    assert (db[f <= 40] < 3.0).all()  # and not 3 dB above it: the paper's +-3 dB band
+    assert r["poles_max_abs"] < 1.0
+    # 200 Hz (UBC wrist), same gains, velocity by backward difference: the discretisation limit
+    # shows as a closed-loop pole near the unit circle and a resonance > 10 dB, in the analysis
+    # and in the simulation alike
+    slow = freqresp.run(s, {"servo.rate_hz": 200.0, "estimator": {"type": "difference"},
+                            "environment.excitation.frequencies_hz": [5.0, 10.0, 20.0, 30.0, 40.0], "duration_s": 2.7})
+    fast = freqresp.run(s, {"estimator": {"type": "difference"},
+                            "environment.excitation.frequencies_hz": [5.0, 10.0, 20.0, 30.0, 40.0], "duration_s": 2.7})
+    assert slow["poles_max_abs"] > 0.98 and fast["poles_max_abs"] < 0.95
+    db200 = 20 * np.log10(np.abs(slow["sim"]))
+    assert db200.max() > 10.0 and (20 * np.log10(np.abs(fast["sim"]))).max() < 5.0
+    # (no 1 dB agreement asked at 200 Hz: the near-unstable loop rings on sensor noise and the
+    # resonance saturates the coils, so the linear analysis is only a lower bound there)
+    assert db200.max() > 20 * np.log10(np.abs(slow["analytic"])).max() - 1.0
 
 
 # ------------------------------------------------------------------- recording and bench

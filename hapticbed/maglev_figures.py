@@ -125,7 +125,9 @@ def fig3(out: Path) -> Path:
     from hapticbed import freqresp
 
     s = scenario.load(SCENARIOS / "maglev_freqresp.toml")
-    runs = [("1 kHz", freqresp.run(s))]
+    ubc = {"servo.rate_hz": 200.0, "estimator": {"type": "difference"},
+           "environment.excitation.frequencies_hz": [5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 40.0, 50.0, 60.0, 80.0]}
+    runs = [("1 kHz, kalman_force", freqresp.run(s)), ("200 Hz, backward difference", freqresp.run(s, ubc))]
     return freqresp.bode_png(runs, out / "maglev_fig3_bode.png",
                              "maglev_freqresp: vertical axis at 23 N/mm, 0.165 N s/mm (cf. Fig. 3)")
 

@@ -169,6 +169,9 @@ main.add_command(rerun)
 from hapticbed.cli_interact import interact  # noqa: E402
 
 main.add_command(interact)
+from hapticbed.freqresp import command as _freqresp  # noqa: E402
+
+main.add_command(_freqresp)
 
 if __name__ == "__main__":
     main()

@@ -70,6 +70,8 @@ class Result:
     def joint_torque(self) -> np.ndarray:
         """Motor torque actually applied at the joints (after lag), N m (or N)."""
         dev = self.device
+        if hasattr(dev, "motor_generalized_force"):  # actuators not one per joint (maglev coils)
+            return dev.motor_generalized_force(self.actuator_force[:, dev.motor_ids])
         return self.actuator_force[:, dev.motor_ids] * np.asarray(dev.motor_gear)
 
     @property
@@ -153,6 +155,8 @@ class Loop:
         rng = np.random.default_rng(s.seed)
         self.sensor = sensing.Encoders(self.device, s.sensing, self.n_ticks, rng)
         self.estimator = s.estimator.build(self.period, self.sensor.res, s.sensing.noise_std)
+        if hasattr(self.estimator, "bind"):  # model-based estimators read the device's inertia
+            self.estimator.bind(self.ctx)
         self.renderer = s.passivity.build(renderer if renderer is not None else s.environment.build())
         self.allocator = s.actuation.build(self.device)
         self.probes = self.ctx.probes
@@ -180,6 +184,8 @@ class Loop:
 
         read, est = self.sensor.read, self.estimator.update
         ft_read, tick = self.ft.read, self.ctx.tick
+        feed = getattr(self.estimator, "feed", None)  # estimators that use the commanded force
+        est_q = getattr(self.estimator, "control_position", None)  # control on the estimated pose
         kin, jt = dev.kinematics, dev.joint_torque
         force, allocate = self.renderer.force, self.allocator.allocate
         delay = actuation.DelayLine(s.servo.delay_ticks, nm).push
@@ -203,10 +209,12 @@ class Loop:
             log_f.append(daf.tolist())
             q = read(qp, k)
             qd = est(q)
-            x, v, jm = kin(q, qd)
+            x, v, jm = kin(q if est_q is None else est_q(), qd)
             tick[:] = q, qd, jm, ft_read(k)  # what the controller knows, for any block
             f = force(t, x, v)
             tau = jt(jm, f)
+            if feed is not None:
+                feed(tau)
             u = allocate(tau)
             ua = delay(u)
             ctrl[0:nctrl] = ua + op_rows[k]

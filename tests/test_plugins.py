@@ -44,7 +44,8 @@ def test_unknown_block_name_is_an_error_listing_the_registered_ones(tmp_path, se
 
 def test_unknown_device_model_lists_the_registered_devices(tmp_path):
     p = _write(tmp_path, 'name = "t"\n[device]\nmodel = "sixbar"\n')
-    with pytest.raises(scn.ScenarioError, match=r"device\.model: expected one of fivebar, onedof"):
+    names = ", ".join(registry.devices.names())
+    with pytest.raises(scn.ScenarioError, match=rf"device\.model: expected one of {names}, got 'sixbar'"):
         scn.load(p)
 
 

@@ -1,0 +1,129 @@
+"""Stability verdict of one run from the growth rate of its contact oscillation.
+
+Near the Z-width boundary the dominant closed-loop pole pair sits at |z| = 1 +- eps and the
+oscillation changes amplitude by far less than 1 % per cycle, so "is there still an
+oscillation after 2 s" misclassifies. Two estimates of the growth rate are made on the
+analysis window (the run after the first contact, its first `skip` fraction dropped):
+
+1. linear prediction: a least-squares AR(2) fit  d_k = a1 d_(k-1) + a2 d_(k-2)  of the
+   differenced signal (the difference removes the equilibrium offset). For a linear loop
+   ringing in its dominant mode this is exact: the pole is z = r e^(j w T) with
+   r = sqrt(-a2), growth rate sigma = ln r / T, frequency w / 2 pi, growth per cycle
+   r^(2 pi / w T). Its relative residual says whether one linear mode explains the signal.
+2. envelope: |analytic signal| (Hilbert transform) of the de-meaned signal, log-linear fit
+   in the early and late halves of the window. This handles the nonlinear cases (contact
+   loss, Coulomb friction, quantization, saturation) whose oscillation grows or decays and
+   then stays bounded: a limit cycle, reported with its amplitude.
+
+Verdict: `diverged` (the loop stopped or the signal is not finite); `stable` (late growth
+per cycle < 1 - tol, or the amplitude fell below the floor); `unstable` (late growth per
+cycle > 1 + tol); otherwise `limit_cycle` (bounded, constant amplitude above the floor).
+tol = 2e-5 per cycle: the AR(2) estimate of a noise-free MuJoCo RK4 run resolves ~1e-7.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from scipy import signal as sps
+
+GROWTH_TOL_PER_CYCLE = 2e-5
+LINEAR_RESIDUAL = 1e-3  # AR(2) relative RMS residual below which the signal is one linear mode
+NAMES = ("stability_verdict", "stability_growth_per_cycle", "stability_growth_rate_per_s",
+         "stability_amplitude_m", "stability_frequency_hz", "stability_cycles",
+         "stability_method")
+
+
+def ar2(x: np.ndarray, period_s: float) -> dict[str, float] | None:
+    """Dominant pole of d = diff(x) by a least-squares AR(2) fit (None if not oscillatory)."""
+    d = np.diff(x)
+    if d.size < 8 or not np.any(d):
+        return None
+    a = np.column_stack([d[1:-1], d[:-2]])
+    y = d[2:]
+    coef, *_ = np.linalg.lstsq(a, y, rcond=None)
+    a1, a2 = float(coef[0]), float(coef[1])
+    resid = y - a @ coef
+    rel = float(np.sqrt(np.mean(resid**2) / max(np.mean(y**2), 1e-300)))
+    disc = a1 * a1 + 4.0 * a2
+    if disc >= 0.0 or a2 >= 0.0:  # real poles: no oscillation
+        return None
+    r = math.sqrt(-a2)
+    w = math.acos(max(-1.0, min(1.0, a1 / (2.0 * r))))
+    freq = w / (2.0 * math.pi * period_s)
+    sigma = math.log(r) / period_s
+    return {"sigma_per_s": sigma, "frequency_hz": freq,
+            "growth_per_cycle": math.exp(sigma / freq), "residual": rel}
+
+
+def envelope(x: np.ndarray, period_s: float) -> dict[str, float] | None:
+    """Hilbert envelope of the de-meaned signal: log-slope in the early and late halves."""
+    n = x.size
+    if n < 32:
+        return None
+    xc = x - x.mean()
+    z = sps.hilbert(xc)
+    env = np.abs(z)
+    trim = max(2, n // 10)  # the transform's edge effects
+    t = np.arange(n) * period_s
+    core = slice(trim, n - trim)
+    env_c, t_c = env[core], t[core]
+    if env_c.size < 16 or not np.all(env_c > 0):
+        return None
+    phase = np.unwrap(np.angle(z[core]))
+    freq = abs(float(np.polyfit(t_c, phase, 1)[0])) / (2.0 * math.pi)
+    half = env_c.size // 2
+    s_early = float(np.polyfit(t_c[:half], np.log(env_c[:half]), 1)[0])
+    s_late = float(np.polyfit(t_c[half:], np.log(env_c[half:]), 1)[0])
+    return {"sigma_early_per_s": s_early, "sigma_late_per_s": s_late, "frequency_hz": freq,
+            "amplitude_start": float(np.median(env_c[: max(1, half // 4)])),
+            "amplitude_end": float(np.median(env_c[-max(1, half // 4):]))}
+
+
+def classify(x: np.ndarray, period_s: float, min_amplitude: float, diverged: bool = False,
+             start: int = 0, skip: float = 0.25, tol: float = GROWTH_TOL_PER_CYCLE) -> dict[str, Any]:
+    """Verdict and evidence for the oscillation of `x` (e.g. contact depth) from `start` on."""
+    out: dict[str, Any] = {k: None for k in NAMES}
+    seg = np.asarray(x, dtype=float)[start:]
+    if diverged or not np.all(np.isfinite(seg)):
+        out["stability_verdict"] = "diverged"
+        return out
+    seg = seg[int(skip * seg.size):]
+    env = envelope(seg, period_s)
+    amp = 0.5 * float(np.ptp(seg[-max(2, seg.size // 8):])) if seg.size else 0.0
+    out["stability_amplitude_m"] = amp
+    if env is None or amp < min_amplitude:
+        out.update(stability_verdict="stable", stability_method="amplitude")
+        return out
+    lin = ar2(seg[seg.size // 2:], period_s)
+    if lin is not None and lin["residual"] < LINEAR_RESIDUAL:
+        sigma, freq, method = lin["sigma_per_s"], lin["frequency_hz"], "ar2"
+    else:
+        sigma, freq, method = env["sigma_late_per_s"], env["frequency_hz"], "envelope"
+    freq = max(freq, 1e-9)
+    g = math.exp(max(-700.0, min(700.0, sigma / freq)))
+    if g > 1.0 + tol:
+        verdict = "unstable"
+    elif g < 1.0 - tol:
+        verdict = "stable"
+    else:
+        verdict = "limit_cycle"
+    out.update(stability_verdict=verdict, stability_growth_per_cycle=g,
+               stability_growth_rate_per_s=sigma, stability_frequency_hz=freq,
+               stability_cycles=freq * seg.size * period_s, stability_method=method)
+    return out
+
+
+def of_result(res) -> dict[str, Any]:
+    """`classify` applied to a Result: contact depth from the first contact (else x_0)."""
+    s = res.scenario
+    depth = res.depth
+    sig = depth if depth is not None else res.x_true[:, 0]
+    start = 0
+    if depth is not None:
+        inside = np.flatnonzero(depth > 0.0)
+        start = int(inside[0]) if inside.size else depth.size
+    return classify(sig, s.servo_period_s, s.metrics.limit_cycle_min_amplitude_m,
+                    diverged=res.diverged_at_s is not None, start=start)

@@ -144,5 +144,10 @@ def bench(duration_s: float, repeat: int) -> None:
     click.echo(b.report(b.run(duration_s, repeat)))
 
 
+from hapticbed import sweep_cli  # noqa: E402  (issue 5: sweeps and Z-width maps)
+
+main.add_command(sweep_cli.sweep)
+main.add_command(sweep_cli.zwidth)
+
 if __name__ == "__main__":
     main()

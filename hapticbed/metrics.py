@@ -11,12 +11,14 @@ from typing import Any
 
 import numpy as np
 
+from hapticbed.analysis import stability
+
 NAMES = (
     "contact_time_s", "max_penetration_m", "bounces", "steady_state_error_m", "settling_time_s",
     "peak_force_n", "peak_commanded_force_n", "saturated_fraction", "energy_delivered_j",
     "energy_delivered_max_j", "limit_cycle", "limit_cycle_amplitude_m", "limit_cycle_frequency_hz",
     "oscillation_decay_per_cycle", "diverged", "diverged_at_s", "stable", "duration_s",
-)
+) + stability.NAMES  # issue 5: growth-rate verdict (hapticbed/analysis/stability.py)
 
 
 def bounces(depth: np.ndarray, hysteresis_m: float) -> int:
@@ -110,6 +112,7 @@ def compute(res) -> dict[str, Any]:
     out["limit_cycle_frequency_hz"] = float(osc["frequency_hz"]) if is_lc else 0.0
     out["oscillation_decay_per_cycle"] = None if math.isnan(osc["decay_per_cycle"]) else osc["decay_per_cycle"]
     out["stable"] = not out["diverged"] and not out["limit_cycle"]
+    out.update(stability.of_result(res))
 
     if depth is None:
         return out

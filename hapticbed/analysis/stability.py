@@ -10,15 +10,16 @@ analysis window (the run after the first contact, its first `skip` fraction drop
    ringing in its dominant mode this is exact: the pole is z = r e^(j w T) with
    r = sqrt(-a2), growth rate sigma = ln r / T, frequency w / 2 pi, growth per cycle
    r^(2 pi / w T). Its relative residual says whether one linear mode explains the signal.
-2. envelope: |analytic signal| (Hilbert transform) of the de-meaned signal, log-linear fit
-   in the early and late halves of the window. This handles the nonlinear cases (contact
+2. envelope: peak-to-peak of each cycle of the de-meaned signal, log-linear fit over the
+   early and late halves of the cycles. This handles the nonlinear cases (contact
    loss, Coulomb friction, quantization, saturation) whose oscillation grows or decays and
    then stays bounded: a limit cycle, reported with its amplitude.
 
 Verdict: `diverged` (the loop stopped or the signal is not finite); `stable` (late growth
 per cycle < 1 - tol, or the amplitude fell below the floor); `unstable` (late growth per
 cycle > 1 + tol); otherwise `limit_cycle` (bounded, constant amplitude above the floor).
-tol = 2e-5 per cycle: the AR(2) estimate of a noise-free MuJoCo RK4 run resolves ~1e-7.
+tol = 2e-5 per cycle for the AR(2) estimate (a noise-free MuJoCo RK4 run resolves ~1e-7),
+2e-3 for the envelope (sampling jitter of the peaks).
 """
 
 from __future__ import annotations
@@ -27,9 +28,11 @@ import math
 from typing import Any
 
 import numpy as np
-from scipy import signal as sps
 
 GROWTH_TOL_PER_CYCLE = 2e-5
+# Peak-to-peak sampled at the servo rate jitters by ~(pi f T)^2 / 2 per cycle; fitted over the
+# late half of the cycles this leaves ~1e-3 per cycle of noise on a nonlinear limit cycle.
+ENVELOPE_TOL_PER_CYCLE = 2e-3
 LINEAR_RESIDUAL = 1e-3  # AR(2) relative RMS residual below which the signal is one linear mode
 NAMES = ("stability_verdict", "stability_growth_per_cycle", "stability_growth_rate_per_s",
          "stability_amplitude_m", "stability_frequency_hz", "stability_cycles",
@@ -59,27 +62,25 @@ def ar2(x: np.ndarray, period_s: float) -> dict[str, float] | None:
 
 
 def envelope(x: np.ndarray, period_s: float) -> dict[str, float] | None:
-    """Hilbert envelope of the de-meaned signal: log-slope in the early and late halves."""
-    n = x.size
-    if n < 32:
-        return None
+    """Per-cycle peak-to-peak of the de-meaned signal (cycles: every other mean crossing) and
+    its log-slope over the early and late halves of the cycles. Peak-to-peak per cycle suits
+    the asymmetric waveform of a handle bouncing on a wall as well as a sinusoid."""
     xc = x - x.mean()
-    z = sps.hilbert(xc)
-    env = np.abs(z)
-    trim = max(2, n // 10)  # the transform's edge effects
-    t = np.arange(n) * period_s
-    core = slice(trim, n - trim)
-    env_c, t_c = env[core], t[core]
-    if env_c.size < 16 or not np.all(env_c > 0):
+    sgn = np.signbit(xc)
+    cross = np.flatnonzero(sgn[1:] != sgn[:-1])
+    if cross.size < 9:  # fewer than 4 full cycles
         return None
-    phase = np.unwrap(np.angle(z[core]))
-    freq = abs(float(np.polyfit(t_c, phase, 1)[0])) / (2.0 * math.pi)
-    half = env_c.size // 2
-    s_early = float(np.polyfit(t_c[:half], np.log(env_c[:half]), 1)[0])
-    s_late = float(np.polyfit(t_c[half:], np.log(env_c[half:]), 1)[0])
+    starts, ends = cross[:-2:2], cross[2::2]
+    p2p = np.array([np.ptp(xc[a:b + 1]) for a, b in zip(starts, ends)])
+    if not np.all(p2p > 0):
+        return None
+    tc = 0.5 * (starts + ends) * period_s
+    freq = float(ends.size / ((ends[-1] - starts[0]) * period_s))
+    half = p2p.size // 2
+    s_early = float(np.polyfit(tc[:half + 1], np.log(p2p[:half + 1]), 1)[0])
+    s_late = float(np.polyfit(tc[half:], np.log(p2p[half:]), 1)[0])
     return {"sigma_early_per_s": s_early, "sigma_late_per_s": s_late, "frequency_hz": freq,
-            "amplitude_start": float(np.median(env_c[: max(1, half // 4)])),
-            "amplitude_end": float(np.median(env_c[-max(1, half // 4):]))}
+            "amplitude_start": 0.5 * float(p2p[0]), "amplitude_end": 0.5 * float(p2p[-1])}
 
 
 def classify(x: np.ndarray, period_s: float, min_amplitude: float, diverged: bool = False,
@@ -102,6 +103,7 @@ def classify(x: np.ndarray, period_s: float, min_amplitude: float, diverged: boo
         sigma, freq, method = lin["sigma_per_s"], lin["frequency_hz"], "ar2"
     else:
         sigma, freq, method = env["sigma_late_per_s"], env["frequency_hz"], "envelope"
+        tol = max(tol, ENVELOPE_TOL_PER_CYCLE)
     freq = max(freq, 1e-9)
     g = math.exp(max(-700.0, min(700.0, sigma / freq)))
     if g > 1.0 + tol:

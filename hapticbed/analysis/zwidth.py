@@ -1,0 +1,226 @@
+"""Z-width: for each virtual damping B, the largest stable virtual stiffness K, by bisection.
+
+Each trial excites the wall contact the same way (`excite`): the handle starts at rest inside
+the wall, preloaded (1-DOF: the `force` operator's push, five-bar: gravity), so the contact
+rings about its equilibrium in the dominant closed-loop mode and the growth-rate classifier
+(hapticbed.analysis.stability) can call a growth or decay far below 1 % per cycle. A trial is
+stable iff its verdict is `stable` (limit cycles, growth and divergence are not).
+
+Bisection is geometric on K inside a bracket [K_lo, K_hi]: both ends are tried, then up to
+`max_trials - 2` halvings of log K; all points (families x B) advance one trial per round, so
+a round runs in parallel on the executor. Trials are keyed and stored like any sweep
+(hapticbed.sweep), so an interrupted Z-width run resumes without recomputing.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hapticbed import scenario as scn
+from hapticbed import sweep
+from hapticbed.analysis import bounds
+
+EXCITE_FRACTION = 0.2  # 1-DOF: start at (1 - 0.2) of the preload depth: ringing amplitude 20 %
+
+
+def excite(s: scn.Scenario, k: float, b: float) -> dict[str, Any]:
+    """Overrides of one Z-width trial: the wall's K and B and the start state that excites it."""
+    env = s.environment
+    if env.type != "wall":
+        raise scn.ScenarioError(f"{s.name}: environment.type: expected 'wall' for a Z-width, got {env.type!r}")
+    ov: dict[str, Any] = {"environment.stiffness_n_per_m": float(k), "environment.damping_n_s_per_m": float(b)}
+    n, off = list(env.normal), env.offset_m
+    dev = s.device
+    if dev.model == "onedof":
+        push = 0.0
+        if s.operator.type == "force":
+            push = -n[0] * s.operator.profile[-1][1]  # preload along the inward normal, N
+        if push <= 0.0:
+            raise scn.ScenarioError(f"{s.name}: operator: expected a `force` operator pushing into the "
+                                    "wall (its preload sets the equilibrium the contact rings about)")
+        depth = (1.0 - EXCITE_FRACTION) * push / k
+        ov["device.initial_position_m"] = (off - depth) / n[0]
+        ov["device.initial_velocity_m_per_s"] = 0.0
+    elif dev.model == "fivebar":
+        x0 = list(dev.initial_handle_m)
+        gap = off - (n[0] * x0[0] + n[1] * x0[1])  # depth of the start point; move it to 0
+        ov["device.initial_handle_m"] = [x0[0] + gap * n[0], x0[1] + gap * n[1]]
+        ov["device.initial_velocity_m_per_s"] = [0.0, 0.0]
+    else:
+        raise scn.ScenarioError(f"{s.name}: device.model: no Z-width excitation for {dev.model!r}")
+    return ov
+
+
+@dataclass
+class Point:
+    """One boundary point: a family (its overrides) at one virtual damping."""
+
+    family: dict[str, Any]
+    damping: float
+    lo: float
+    hi: float
+    trials: list[tuple[float, bool, str]] = field(default_factory=list)  # (K, stable, verdict)
+    stable_k: float | None = None  # largest K found stable
+    unstable_k: float | None = None  # smallest K found not stable
+    done: bool = False
+    analytic: dict[str, float | None] = field(default_factory=dict)
+
+    def next_k(self, max_trials: int) -> float | None:
+        if self.done or len(self.trials) >= max_trials:
+            self.done = True
+            return None
+        tried = {k for k, _, _ in self.trials}
+        if self.lo not in tried:
+            return self.lo
+        if self.hi not in tried:
+            return self.hi
+        if self.stable_k is None or self.unstable_k is None:  # boundary outside the bracket
+            self.done = True
+            return None
+        return math.sqrt(self.stable_k * self.unstable_k)
+
+    def add(self, k: float, stable: bool, verdict: str) -> None:
+        self.trials.append((k, stable, verdict))
+        if stable and (self.unstable_k is None or k < self.unstable_k):
+            self.stable_k = max(self.stable_k or 0.0, k)
+        elif not stable:
+            self.unstable_k = k if self.unstable_k is None else min(self.unstable_k, k)
+
+
+def is_stable(row: dict[str, Any]) -> tuple[bool, str]:
+    if row["status"] == "error":
+        return False, "error"
+    v = (row.get("metrics") or {}).get("stability_verdict") or "diverged"
+    return v == "stable", v
+
+
+def run(s: scn.Scenario, dampings: list[float], families: list[dict[str, Any]], store: sweep.Store,
+        executor: sweep.Executor, k_range: tuple[float, float] | None = None,
+        max_trials: int = 12, progress: sweep.Progress | None = None) -> list[Point]:
+    """Bisect every (family, B) point; returns the points with their trials and bounds."""
+    base = s.to_dict()
+    points = []
+    for fam in families:
+        sf = sweep.trial_scenario(base, fam)
+        for b in dampings:
+            an = bounds.bounds(sf, b)
+            k_an = an["analytic_max_stiffness_n_per_m"]
+            if k_range is not None:
+                lo, hi = k_range
+            elif k_an is not None and 0.0 < k_an < math.inf:
+                lo, hi = 0.5 * k_an, 2.0 * k_an
+            else:
+                lo, hi = 300.0, 3.0e5
+            points.append(Point(fam, b, lo, hi, analytic=an))
+    scen = {id(p): sweep.trial_scenario(base, p.family) for p in points}
+    while True:
+        batch = [(p, p.next_k(max_trials)) for p in points]
+        batch = [(p, k) for p, k in batch if k is not None]
+        if not batch:
+            break
+        ovs = [{**p.family, **excite(scen[id(p)], k, p.damping)} for p, k in batch]
+        rows = sweep.run_many(base, ovs, store, executor)
+        for (p, k), row in zip(batch, rows):
+            st, verdict = is_stable(row)
+            p.add(k, st, verdict)
+            if progress is not None:
+                progress.advance()
+    return points
+
+
+def table(points: list[Point], vary_key: str | None):
+    import pandas as pd
+
+    recs = []
+    for p in points:
+        rec: dict[str, Any] = {}
+        if vary_key:
+            rec[vary_key] = p.family.get(vary_key)
+        k_an = p.analytic.get("analytic_max_stiffness_n_per_m")
+        k_sim = p.stable_k
+        rec.update({
+            "damping_n_s_per_m": p.damping,
+            "max_stable_stiffness_n_per_m": k_sim,
+            "min_unstable_stiffness_n_per_m": p.unstable_k,
+            "trials": len(p.trials),
+            "analytic_max_stiffness_n_per_m": k_an,
+            "passivity_max_stiffness_n_per_m": p.analytic.get("passivity_max_stiffness_n_per_m"),
+            "relative_error": (k_sim / k_an - 1.0) if (k_sim and k_an and math.isfinite(k_an)) else None,
+            "bracket_lo_n_per_m": p.lo, "bracket_hi_n_per_m": p.hi,
+        })
+        recs.append(rec)
+    return pd.DataFrame(recs)
+
+
+def plot(df, vary_key: str | None, path: Path, title: str) -> Path:
+    """The Z-width plot: simulated boundary (markers), exact sampled-loop boundary (line),
+    Colgate-Schenkel passivity line (dashed); one colour per family."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 5))
+    groups = [(None, df)] if not vary_key else list(df.groupby(vary_key, sort=False))
+    for i, (val, g) in enumerate(groups):
+        c = f"C{i % 10}"
+        lab = "" if val is None else f"{vary_key}={val}: "
+        g = g.sort_values("damping_n_s_per_m")
+        ax.plot(g["damping_n_s_per_m"], g["max_stable_stiffness_n_per_m"], "o-", color=c,
+                label=f"{lab}simulated")
+        if g["analytic_max_stiffness_n_per_m"].notna().any():
+            ax.plot(g["damping_n_s_per_m"], g["analytic_max_stiffness_n_per_m"], "-", color=c,
+                    alpha=0.5, lw=3, label=f"{lab}exact sampled loop")
+        if g["passivity_max_stiffness_n_per_m"].notna().any():
+            ax.plot(g["damping_n_s_per_m"], g["passivity_max_stiffness_n_per_m"], "--", color=c,
+                    label=f"{lab}passivity b > KT/2 + |B|")
+    ax.set_xlabel("virtual damping B (N s/m)")
+    ax.set_ylabel("max stable virtual stiffness K (N/m)")
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    tmp = path.with_suffix(".part.png")
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    tmp.replace(path)
+    return path
+
+
+def record_boundary(s: scn.Scenario, points: list[Point], path: Path, vary_key: str | None) -> Path:
+    """One Rerun recording of the boundary trials: for each point, the contact depth of its
+    largest stable and smallest unstable K (re-run here; the sweeps themselves write no .rrd)."""
+    import rerun as rr
+
+    from hapticbed.loop import Loop
+
+    base = s.to_dict()
+    tmp = path.with_suffix(".rrd.part")
+    rec = rr.RecordingStream("hapticbed", recording_id=f"{s.name}-zwidth", send_properties=False)
+    rec.save(str(tmp))
+    rec.send_recording_name(f"{s.name} Z-width boundary")
+    for p in points:
+        fam = "" if not vary_key else f"{vary_key}={p.family.get(vary_key)}/"
+        for tag, k in (("stable", p.stable_k), ("unstable", p.unstable_k)):
+            if k is None:
+                continue
+            sc = sweep.trial_scenario(base, {**p.family, **excite(sweep.trial_scenario(base, p.family), k, p.damping)})
+            res = Loop(sc).run()
+            depth = res.depth
+            times = rr.TimeColumn("sim", duration=res.t)
+            root = f"/zwidth/{fam}B={p.damping:g}/{tag}"
+            rr.send_columns(f"{root}/depth", indexes=[times],
+                            columns=rr.Scalars.columns(scalars=np.asarray(depth)), recording=rec)
+            m = {k2: v for k2, v in res.metrics.items() if k2.startswith("stability")}
+            rec.log(f"{root}/info", rr.TextDocument(f"K = {k:.6g} N/m, B = {p.damping:g} N s/m\n"
+                                                    + "\n".join(f"{a}: {b}" for a, b in m.items())),
+                    static=True)
+    rec.flush()
+    rec.disconnect()
+    tmp.replace(path)
+    return path

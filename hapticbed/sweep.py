@@ -1,0 +1,283 @@
+"""Parameter sweeps: trials keyed by a hash of their full scenario, run on Dask, never lost.
+
+A trial is a base scenario plus dotted-key overrides. Its key is the SHA-256 of the complete
+validated scenario (JSON, sorted keys, after overrides and defaults), so the same physics
+always has the same key whatever grid or command produced it. Every finished trial is
+appended to DIR/trials.jsonl as one line, flushed and fsynced before the next is taken: a
+sweep killed at any point (even SIGKILL) loses at most the trials in flight, and a restart
+computes only the keys missing from the file. A torn last line is cut off on reopening.
+
+Execution uses Dask (no scheduler of our own): `workers=0` runs in-process (tests, debugging);
+`workers=N` starts a `dask.distributed.LocalCluster` of N single-threaded worker processes;
+`scheduler="tcp://host:port"` uses an existing cluster. Trials disable their .rrd and run
+`Loop(scenario).run()`; a trial that raises is recorded with status "error" and its message,
+a diverging one with status "diverged"; the sweep goes on.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import math
+import os
+import sys
+import time
+from collections.abc import Callable, Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hapticbed import scenario as scn
+
+TIMING_FIELDS = ("wall_time_s", "physics_steps", "ticks")
+
+
+# ----------------------------------------------------------------------------- trials
+def trial_scenario(base: dict[str, Any], overrides: dict[str, Any]) -> scn.Scenario:
+    """The validated scenario of a trial (record disabled: sweeps never write .rrd)."""
+    data = json.loads(json.dumps(base))
+    for key, value in overrides.items():
+        scn._set_dotted(data, key, value)
+    scn._set_dotted(data, "record.enabled", False)
+    return scn._validate(data, f"<{base.get('name', 'scenario')} trial>")
+
+
+def trial_key(s: scn.Scenario) -> str:
+    """SHA-256 (first 20 hex digits) of the full parameter set."""
+    text = json.dumps(s.to_dict(), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+def _plain(v: Any) -> Any:
+    if isinstance(v, np.generic):
+        v = v.item()
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    return v
+
+
+def run_trial(base: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
+    """Run one trial; never raises. Returns {key, overrides, status, error, metrics, timing}."""
+    from hapticbed.loop import Loop
+
+    row: dict[str, Any] = {"key": None, "overrides": overrides, "status": "error", "error": None,
+                           "metrics": {}, "wall_time_s": 0.0, "physics_steps": 0, "ticks": 0}
+    try:
+        s = trial_scenario(base, overrides)
+        row["key"] = trial_key(s)
+        t0 = time.perf_counter()
+        res = Loop(s).run()
+        row["wall_time_s"] = time.perf_counter() - t0
+        row["ticks"] = len(res.t)
+        row["physics_steps"] = len(res.t) * s.substeps
+        row["metrics"] = {k: _plain(v) for k, v in res.metrics.items()}
+        row["status"] = "diverged" if res.diverged_at_s is not None else "ok"
+    except Exception as exc:  # a trial that raises is a result, the sweep goes on
+        row["error"] = f"{type(exc).__name__}: {exc}".splitlines()[0][:500]
+    return row
+
+
+# ------------------------------------------------------------------------------ store
+class Store:
+    """Append-only JSON-lines store of finished trials, keyed by trial key."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.rows: dict[str, dict[str, Any]] = {}
+        if self.path.exists():
+            raw = self.path.read_bytes()
+            cut = raw.rfind(b"\n") + 1
+            if cut != len(raw):  # torn last line of a killed run: drop it
+                with open(self.path, "r+b") as fh:
+                    fh.truncate(cut)
+            for line in raw[:cut].splitlines():
+                try:
+                    row = json.loads(line)
+                except json.JSONDecodeError:
+                    continue
+                if row.get("key"):
+                    self.rows.setdefault(row["key"], row)
+        self._fh = open(self.path, "a", encoding="utf-8")
+
+    def __contains__(self, key: str) -> bool:
+        return key in self.rows
+
+    def get(self, key: str) -> dict[str, Any] | None:
+        return self.rows.get(key)
+
+    def append(self, row: dict[str, Any]) -> None:
+        key = row.get("key")
+        if key is None or key in self.rows:
+            return
+        self._fh.write(json.dumps(row, sort_keys=True) + "\n")
+        self._fh.flush()
+        os.fsync(self._fh.fileno())
+        self.rows[key] = row
+
+    def close(self) -> None:
+        self._fh.close()
+
+
+# --------------------------------------------------------------------------- progress
+class Progress:
+    """`label: done/total trials, rate, ETA` on stderr (carriage return on a terminal)."""
+
+    def __init__(self, total: int, label: str = "trials", stream=None) -> None:
+        self.total, self.label, self.done = total, label, 0
+        self.stream = stream or sys.stderr
+        self.t0 = time.perf_counter()
+        self.tty = getattr(self.stream, "isatty", lambda: False)()
+        self._last = -1.0
+
+    def advance(self, n: int = 1) -> None:
+        self.done += n
+        elapsed = time.perf_counter() - self.t0
+        rate = self.done / elapsed if elapsed > 0 else 0.0
+        left = self.total - self.done
+        eta = f"{left / rate:6.1f} s" if rate > 0 else "   ? s"
+        width = 24
+        fill = int(width * self.done / max(self.total, 1))
+        line = (f"{self.label}: [{'#' * fill}{'.' * (width - fill)}] {self.done}/{self.total} "
+                f"{rate:5.2f}/s ETA {eta}")
+        frac = self.done / max(self.total, 1)
+        if self.tty:
+            self.stream.write("\r" + line + ("\n" if self.done >= self.total else ""))
+        elif frac - self._last >= 0.1 or self.done >= self.total:
+            self.stream.write(line + "\n")
+            self._last = frac
+        self.stream.flush()
+
+
+# -------------------------------------------------------------------------- execution
+class Executor:
+    """Runs trials through Dask: in-process (workers=0), a LocalCluster, or a scheduler."""
+
+    def __init__(self, workers: int | None = None, scheduler: str | None = None) -> None:
+        self.client = None
+        self.cluster = None
+        if scheduler:
+            from dask.distributed import Client
+
+            self.client = Client(scheduler)
+        elif workers != 0:
+            from dask.distributed import Client, LocalCluster
+
+            n = workers or os.cpu_count() or 1
+            self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                        host="127.0.0.1", dashboard_address=None)
+            self.client = Client(self.cluster)
+
+    def map(self, base: dict[str, Any], overrides: Sequence[dict[str, Any]],
+            on_result: Callable[[int, dict[str, Any]], None]) -> None:
+        """Run every override set; `on_result(index, row)` as each finishes (any order)."""
+        if self.client is None:
+            for i, ov in enumerate(overrides):
+                on_result(i, run_trial(base, ov))
+            return
+        from dask.distributed import as_completed
+
+        base_f = self.client.scatter(base, broadcast=True)
+        futures = {self.client.submit(run_trial, base_f, ov, pure=False): i
+                   for i, ov in enumerate(overrides)}
+        for fut in as_completed(futures):
+            on_result(futures[fut], fut.result())
+            fut.release()
+
+    def close(self) -> None:
+        if self.client is not None:
+            self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+    def __enter__(self) -> Executor:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def run_many(base: dict[str, Any], overrides: Sequence[dict[str, Any]], store: Store,
+             executor: Executor, progress: Progress | None = None) -> list[dict[str, Any]]:
+    """Rows for every override set, computing only the keys missing from `store`."""
+    keys = [trial_key(trial_scenario(base, ov)) for ov in overrides]
+    todo = [i for i, k in enumerate(keys) if k not in store]
+    seen: set[str] = set()
+    unique = [i for i in todo if not (keys[i] in seen or seen.add(keys[i]))]
+    if progress is not None:
+        progress.advance(len(overrides) - len(todo)) if len(todo) < len(overrides) else None
+
+    def done(j: int, row: dict[str, Any]) -> None:
+        i = unique[j]
+        if row.get("key") is None:  # failed before the key: the key is known here
+            row["key"] = keys[i]
+        store.append(row)
+        if progress is not None:
+            progress.advance(sum(1 for t in todo if keys[t] == keys[i]))
+
+    executor.map(base, [overrides[i] for i in unique], done)
+    return [store.get(k) for k in keys]
+
+
+# ------------------------------------------------------------------------------ grids
+def parse_param(text: str) -> tuple[str, list[Any]]:
+    """'KEY=LO:HI:N' (N evenly spaced, N >= 1) or 'KEY=v1,v2,...' (TOML values)."""
+    if "=" not in text:
+        raise scn.ScenarioError(f"--param {text!r}: expected KEY=LO:HI:N or KEY=v1,v2,...")
+    key, raw = (p.strip() for p in text.split("=", 1))
+    if not key or not raw:
+        raise scn.ScenarioError(f"--param {text!r}: expected KEY=LO:HI:N or KEY=v1,v2,...")
+    if ":" in raw and "," not in raw:
+        parts = raw.split(":")
+        try:
+            lo, hi, n = float(parts[0]), float(parts[1]), int(parts[2])
+            if len(parts) != 3 or n < 1:
+                raise ValueError
+        except (ValueError, IndexError):
+            raise scn.ScenarioError(f"--param {key}: expected LO:HI:N with N >= 1 a whole number, "
+                                    f"got {raw!r}") from None
+        return key, [float(v) for v in np.linspace(lo, hi, n)]
+    values = [scn.parse_override(f"{key}={v}")[1] for v in raw.split(",") if v.strip()]
+    if not values:
+        raise scn.ScenarioError(f"--param {key}: expected at least one value, got {raw!r}")
+    return key, values
+
+
+def grid(params: Iterable[tuple[str, list[Any]]]) -> list[dict[str, Any]]:
+    params = list(params)
+    keys = [k for k, _ in params]
+    return [dict(zip(keys, combo)) for combo in itertools.product(*[v for _, v in params])]
+
+
+def table(rows: Sequence[dict[str, Any]], param_keys: Sequence[str]):
+    """One flat row per trial: index, key, parameters, status, error, metrics (no timings)."""
+    import pandas as pd
+
+    flat = []
+    for i, r in enumerate(rows):
+        rec: dict[str, Any] = {"index": i, "key": r["key"]}
+        for k in param_keys:
+            rec[k] = r["overrides"].get(k)
+        rec["status"] = r["status"]
+        rec["error"] = r["error"]
+        rec.update(r.get("metrics") or {})
+        flat.append(rec)
+    return pd.DataFrame(flat)
+
+
+def bare_step_rate(base: dict[str, Any], seconds: float = 0.3) -> float:
+    """Bare mj_step physics steps/s on the base scenario's compiled model (same substeps)."""
+    import mujoco
+
+    from hapticbed.loop import Loop
+
+    s = trial_scenario(base, {})
+    lp = Loop(s)
+    m, d = lp.model, lp.data
+    n, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        mujoco.mj_step(m, d, s.substeps)
+        n += s.substeps
+    return n / (time.perf_counter() - t0)

@@ -179,8 +179,9 @@ class Executor:
             return
         from dask.distributed import as_completed
 
-        base_f = self.client.scatter(base, broadcast=True)
-        futures = {self.client.submit(run_trial, base_f, ov, pure=False): i
+        # the base scenario is a few kB of JSON: sent with each task (a scattered copy would be
+        # released and re-scattered under the same key between bisection rounds)
+        futures = {self.client.submit(run_trial, base, ov, pure=False): i
                    for i, ov in enumerate(overrides)}
         for fut in as_completed(futures):
             on_result(futures[fut], fut.result())
@@ -206,8 +207,8 @@ def run_many(base: dict[str, Any], overrides: Sequence[dict[str, Any]], store: S
     todo = [i for i, k in enumerate(keys) if k not in store]
     seen: set[str] = set()
     unique = [i for i in todo if not (keys[i] in seen or seen.add(keys[i]))]
-    if progress is not None:
-        progress.advance(len(overrides) - len(todo)) if len(todo) < len(overrides) else None
+    if progress is not None and len(todo) < len(overrides):
+        progress.advance(len(overrides) - len(todo))
 
     def done(j: int, row: dict[str, Any]) -> None:
         i = unique[j]

@@ -15,9 +15,12 @@ analysis window (the run after the first contact, its first `skip` fraction drop
    loss, Coulomb friction, quantization, saturation) whose oscillation grows or decays and
    then stays bounded: a limit cycle, reported with its amplitude.
 
-Verdict: `diverged` (the loop stopped or the signal is not finite); `stable` (late growth
-per cycle < 1 - tol, or the amplitude fell below the floor); `unstable` (late growth per
-cycle > 1 + tol); otherwise `limit_cycle` (bounded, constant amplitude above the floor).
+Verdict: `diverged` (the loop stopped or the signal is not finite); `stable` (the amplitude
+fell below the floor, or late growth per cycle < 1 - tol and the final amplitude is no larger
+than the excitation's); `unstable` (late growth per cycle > 1 + tol); otherwise
+`limit_cycle` (bounded above the floor: constant amplitude, or decaying again after growing
+past the excitation, e.g. a contact that grew into bouncing). Without any oscillation to fit
+(fewer than 4 cycles, real poles), a motion shrinking since mid-window is stable.
 tol = 2e-5 per cycle for the AR(2) estimate (a noise-free MuJoCo RK4 run resolves ~1e-7),
 2e-3 for the envelope (sampling jitter of the peaks).
 """
@@ -91,26 +94,33 @@ def classify(x: np.ndarray, period_s: float, min_amplitude: float, diverged: boo
     if diverged or not np.all(np.isfinite(seg)):
         out["stability_verdict"] = "diverged"
         return out
+    head = seg[: max(2, seg.size // 10)]
+    a0 = 0.5 * float(np.ptp(head)) if head.size else 0.0  # the excitation's amplitude
     seg = seg[int(skip * seg.size):]
-    env = envelope(seg, period_s)
     amp = 0.5 * float(np.ptp(seg[-max(2, seg.size // 8):])) if seg.size else 0.0
     out["stability_amplitude_m"] = amp
-    if env is None or amp < min_amplitude:
+    if amp < min_amplitude:
         out.update(stability_verdict="stable", stability_method="amplitude")
         return out
     lin = ar2(seg[seg.size // 2:], period_s)
+    env = envelope(seg, period_s)
     if lin is not None and lin["residual"] < LINEAR_RESIDUAL:
         sigma, freq, method = lin["sigma_per_s"], lin["frequency_hz"], "ar2"
-    else:
+    elif env is not None:
         sigma, freq, method = env["sigma_late_per_s"], env["frequency_hz"], "envelope"
         tol = max(tol, ENVELOPE_TOL_PER_CYCLE)
+    else:  # no oscillation to fit: a monotone settle is stable, anything else is not
+        mid = seg[seg.size // 2: seg.size // 2 + max(2, seg.size // 8)]
+        settling = amp < 0.5 * float(np.ptp(mid)) and amp < a0
+        out.update(stability_verdict="stable" if settling else "unstable", stability_method="trend")
+        return out
     freq = max(freq, 1e-9)
     g = math.exp(max(-700.0, min(700.0, sigma / freq)))
     if g > 1.0 + tol:
         verdict = "unstable"
-    elif g < 1.0 - tol:
+    elif g < 1.0 - tol and amp <= a0:
         verdict = "stable"
-    else:
+    else:  # bounded: constant amplitude, or decaying now after growing past the excitation
         verdict = "limit_cycle"
     out.update(stability_verdict=verdict, stability_growth_per_cycle=g,
                stability_growth_rate_per_s=sigma, stability_frequency_hz=freq,

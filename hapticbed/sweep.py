@@ -112,10 +112,11 @@ class Store:
         key = row.get("key")
         if key is None or key in self.rows:
             return
-        self._fh.write(json.dumps(row, sort_keys=True) + "\n")
+        line = json.dumps(row, sort_keys=True)
+        self._fh.write(line + "\n")
         self._fh.flush()
         os.fsync(self._fh.fileno())
-        self.rows[key] = row
+        self.rows[key] = json.loads(line)  # the same values a restart reads back
 
     def close(self) -> None:
         self._fh.close()
@@ -256,6 +257,8 @@ def table(rows: Sequence[dict[str, Any]], param_keys: Sequence[str]):
     """One flat row per trial: index, key, parameters, status, error, metrics (no timings)."""
     import pandas as pd
 
+    from hapticbed.metrics import NAMES
+
     flat = []
     for i, r in enumerate(rows):
         rec: dict[str, Any] = {"index": i, "key": r["key"]}
@@ -263,7 +266,9 @@ def table(rows: Sequence[dict[str, Any]], param_keys: Sequence[str]):
             rec[k] = r["overrides"].get(k)
         rec["status"] = r["status"]
         rec["error"] = r["error"]
-        rec.update(r.get("metrics") or {})
+        m = r.get("metrics") or {}
+        rec.update({k: m.get(k) for k in NAMES})  # fixed column order, fresh or reloaded
+        rec.update({k: m[k] for k in sorted(m) if k not in NAMES})
         flat.append(rec)
     return pd.DataFrame(flat)
 

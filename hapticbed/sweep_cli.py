@@ -83,10 +83,12 @@ def sweep(scenario_file, params, sets, workers, scheduler, out_dir) -> None:
     store = sw.Store(out / "trials.jsonl")
     before = sum(1 for ov in overrides if sw.trial_key(sw.trial_scenario(base, ov)) in store)
     click.echo(f"{s.name}: {len(overrides)} trials, {before} already done, computing {len(overrides) - before}")
-    t0 = time.perf_counter()
+    t_start = time.perf_counter()
     with _executor(workers, scheduler) as ex:
+        t0 = time.perf_counter()  # throughput excludes starting the cluster
         rows = sw.run_many(base, overrides, store, ex, sw.Progress(len(overrides)))
-    wall = time.perf_counter() - t0
+        wall = time.perf_counter() - t0
+    startup = t0 - t_start
     store.close()
     keys = [k for k, _ in parsed]
     df = sw.table(rows, keys)
@@ -101,13 +103,27 @@ def sweep(scenario_file, params, sets, workers, scheduler, out_dir) -> None:
         "status": {st: int((df["status"] == st).sum()) for st in ("ok", "diverged", "error")},
         "verdicts": df["stability_verdict"].value_counts(dropna=False).to_dict()
         if "stability_verdict" in df else {},
-        "sweep_wall_time_s": wall,
+        "sweep_wall_time_s": wall, "executor_startup_s": startup,
+        "workers": workers, "scheduler": scheduler,
         "trials_per_s": computed / wall if wall > 0 and computed else None,
         "physics_steps_per_s_in_trials": steps / trial_time if trial_time > 0 else None,
     }
+    if computed:  # sweep physics throughput against bare mj_step on the same model, here
+        new = [r for r, ov in zip(rows, overrides) if r is not None]
+        steps_now = sum(r["physics_steps"] for r in new[-computed:]) if computed == len(rows) else None
+        bare = sw.bare_step_rate(base)
+        summary["bare_mj_step_steps_per_s"] = bare
+        if steps_now is not None and wall > 0:
+            summary["sweep_physics_steps_per_s"] = steps_now / wall
+            summary["sweep_to_bare_mj_step_ratio"] = steps_now / wall / bare
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
-    click.echo(f"done: {computed} computed, {before} reused in {wall:.1f} s; "
+    click.echo(f"done: {computed} computed, {before} reused in {wall:.1f} s (+{startup:.1f} s start-up); "
                f"status {summary['status']}; verdicts {summary['verdicts']}")
+    if summary.get("sweep_to_bare_mj_step_ratio"):
+        click.echo(f"throughput: {summary['trials_per_s']:.2f} trials/s, "
+                   f"{summary['sweep_physics_steps_per_s']:,.0f} physics steps/s = "
+                   f"{summary['sweep_to_bare_mj_step_ratio']:.3f} x bare mj_step "
+                   f"({summary['bare_mj_step_steps_per_s']:,.0f} steps/s)")
     for f in ("results.csv", "results.parquet", "summary.json", "trials.jsonl"):
         click.echo(f"wrote {out / f}")
 

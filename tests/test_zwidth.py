@@ -43,11 +43,9 @@ CASES = [  # mass_kg, B, delay_ticks, estimator; (b+B)T/m from 0.001 to 0.55
 ]
 
 
-def test_simulated_boundary_matches_exact_boundary_within_1_percent():
+def test_simulated_boundary_matches_exact_boundary_within_1_percent(tmp_path):
     base = scn.load(SCEN).with_(**{"duration_s": 2.0})
-    store = sweep.Store.__new__(sweep.Store)  # in-memory store: no file
-    store.rows = {}
-    store.append = lambda row: store.rows.setdefault(row["key"], row)
+    store = sweep.Store(tmp_path / "trials.jsonl")
     for m, b, n, est in CASES:
         ov = {"device.mass_kg": m, "servo.delay_ticks": n}
         if est:

@@ -134,7 +134,7 @@ def sweep(scenario_file, params, sets, workers, scheduler, out_dir) -> None:
 @click.option("--vary", "vary", default=None, metavar="KEY=v1,v2,...",
               help="One family of boundary curves per value, drawn on one plot.")
 @click.option("--stiffness", "k_range", default=None, metavar="LO:HI",
-              help="Bisection bracket for K (default: 0.5x..2x the exact boundary, or 300..3e5 N/m).")
+              help="Bisection bracket for K (default: 0.55x..2.1x the exact boundary, or 300..3e5 N/m).")
 @click.option("--max-trials", default=12, show_default=True, type=click.IntRange(3, 40),
               help="Trials per boundary point (2 bracket ends, then bisection).")
 @click.option("--no-record", is_flag=True, help="Skip the Rerun recording of the boundary trials.")
@@ -185,7 +185,8 @@ def zwidth(scenario_file, damping, vary, k_range, max_trials, no_record, sets, w
     store.close()
     df = zw.table(pts, vary_key)
     df.to_csv(out / "zwidth.csv", index=False)
-    zw.plot(df, vary_key, out / "zwidth.png", f"Z-width: {s.name}")
+    zw.plot(df, vary_key, out / "zwidth.png", f"Z-width: {s.name}",
+            zw.dense_bounds(s, families, min(dampings), max(dampings)))
     wrote = ["zwidth.csv", "zwidth.png"]
     if not no_record:
         zw.record_boundary(s, pts, out / "zwidth.rrd", vary_key)

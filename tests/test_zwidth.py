@@ -40,6 +40,7 @@ CASES = [  # mass_kg, B, delay_ticks, estimator; (b+B)T/m from 0.001 to 0.55
     (0.02, 2.0, 0, None),
     (0.01, 5.0, 1, None),
     (0.5, 2.0, 0, {"type": "filtered_difference", "cutoff_hz": 100.0, "order": 2}),
+    (0.5, 2.0, 0, {"type": "kalman", "process_noise": 1e4, "measurement_noise": 1e-9}),
 ]
 
 

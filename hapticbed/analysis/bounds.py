@@ -142,7 +142,7 @@ def kalman_velocity_tf(period_s: float, process_noise: float, measurement_noise:
 
     f, h, q, r = kalman_matrices(period_s, process_noise, measurement_noise)
     p = linalg.solve_discrete_are(f.T, h.T, q, r)
-    gain = p @ h.T / float(h @ p @ h.T + r)
+    gain = p @ h.T / float((h @ p @ h.T + r)[0, 0])
     a = (np.eye(2) - gain @ h) @ f
     c = np.array([[0.0, 1.0]])
     sys = control.ss(a, gain, c @ a, c @ gain, period_s)
@@ -180,12 +180,17 @@ def onedof_loop(scenario, plant: str = "zoh") -> Loop1Dof:
 
 
 def bounds(scenario, b_virtual: float) -> dict[str, float | None]:
-    """Exact K_max and the passivity stiffness for a 1-DOF scenario; None for other devices."""
+    """Exact K_max and the passivity stiffness for a 1-DOF scenario; None for other devices.
+    The exact bound ignores what the linear model has not: quantization, Coulomb friction,
+    saturation, the unilateral contact and noise."""
     if scenario.device.model != "onedof":
         return {"analytic_max_stiffness_n_per_m": None, "passivity_max_stiffness_n_per_m": None}
     lp = onedof_loop(scenario)
+    # Colgate & Schenkel's condition is for the undelayed backward-difference wall; with a
+    # delay line or another estimator it does not apply (None).
+    plain = scenario.servo.delay_ticks == 0 and scenario.estimator.type == "difference"
     return {
         "analytic_max_stiffness_n_per_m": lp.max_stable_stiffness(b_virtual),
         "passivity_max_stiffness_n_per_m": passivity_stiffness(
-            scenario.device.damping_n_s_per_m, b_virtual, scenario.servo_period_s),
+            scenario.device.damping_n_s_per_m, b_virtual, scenario.servo_period_s) if plain else None,
     }

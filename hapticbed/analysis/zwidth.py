@@ -113,7 +113,7 @@ def run(s: scn.Scenario, dampings: list[float], families: list[dict[str, Any]], 
             if k_range is not None:
                 lo, hi = k_range
             elif k_an is not None and 0.0 < k_an < math.inf:
-                lo, hi = 0.5 * k_an, 2.0 * k_an
+                lo, hi = 0.55 * k_an, 2.1 * k_an  # asymmetric: no trial lands on k_an itself
             else:
                 lo, hi = 300.0, 3.0e5
             points.append(Point(fam, b, lo, hi, analytic=an))
@@ -157,7 +157,26 @@ def table(points: list[Point], vary_key: str | None):
     return pd.DataFrame(recs)
 
 
-def plot(df, vary_key: str | None, path: Path, title: str) -> Path:
+def dense_bounds(s: scn.Scenario, families: list[dict[str, Any]], lo: float, hi: float,
+                 n: int = 60) -> dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """Analytic curves on a fine B grid per family (1-DOF only): (B, K_max, K_passive)."""
+    out = {}
+    if s.device.model != "onedof":
+        return out
+    base = s.to_dict()
+    bs = np.linspace(lo, hi, n) if hi > lo else np.array([lo])
+    for i, fam in enumerate(families):
+        sf = sweep.trial_scenario(base, fam)
+        rows = [bounds.bounds(sf, float(b)) for b in bs]
+        km = np.array([r["analytic_max_stiffness_n_per_m"] for r in rows], dtype=float)
+        kp = np.array([np.nan if r["passivity_max_stiffness_n_per_m"] is None
+                       else r["passivity_max_stiffness_n_per_m"] for r in rows], dtype=float)
+        out[i] = (bs, km, kp)
+    return out
+
+
+def plot(df, vary_key: str | None, path: Path, title: str,
+         dense: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None) -> Path:
     """The Z-width plot: simulated boundary (markers), exact sampled-loop boundary (line),
     Colgate-Schenkel passivity line (dashed); one colour per family."""
     import matplotlib
@@ -171,8 +190,15 @@ def plot(df, vary_key: str | None, path: Path, title: str) -> Path:
         c = f"C{i % 10}"
         lab = "" if val is None else f"{vary_key}={val}: "
         g = g.sort_values("damping_n_s_per_m")
-        ax.plot(g["damping_n_s_per_m"], g["max_stable_stiffness_n_per_m"], "o-", color=c,
-                label=f"{lab}simulated")
+        ax.plot(g["damping_n_s_per_m"], g["max_stable_stiffness_n_per_m"], "o", color=c,
+                label=f"{lab}simulated (bisection)")
+        if dense and i in dense:
+            bs, km, kp = dense[i]
+            ax.plot(bs, km, "-", color=c, alpha=0.6, lw=2, label=f"{lab}exact sampled loop")
+            if np.isfinite(kp).any():
+                ax.plot(bs, kp, "--", color=c, label=f"{lab}passivity b > KT/2 + |B|")
+            continue
+        ax.plot(g["damping_n_s_per_m"], g["max_stable_stiffness_n_per_m"], "-", color=c, alpha=0.5)
         if g["analytic_max_stiffness_n_per_m"].notna().any():
             ax.plot(g["damping_n_s_per_m"], g["analytic_max_stiffness_n_per_m"], "-", color=c,
                     alpha=0.5, lw=3, label=f"{lab}exact sampled loop")

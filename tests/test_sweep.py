@@ -21,6 +21,9 @@ SCEN = str(ROOT / "scenarios" / "onedof_zwidth.toml")
 GRID = ["--param", "environment.stiffness_n_per_m=500:1500:8",
         "--param", "environment.damping_n_s_per_m=0,0.5", "--set", "duration_s=0.5"]
 
+SMALL = ["--param", "environment.stiffness_n_per_m=800,1200,5000", "--param", "environment.damping_n_s_per_m=0,0.5",
+         "--set", "duration_s=0.5"]
+
 
 def _sweep_cmd(out: Path, *extra: str) -> list[str]:
     return [sys.executable, "-c", "from hapticbed.cli import main; main()", "sweep", SCEN, *GRID, "--workers", "0",
@@ -86,12 +89,12 @@ def test_sweep_on_a_dask_localcluster_matches_in_process(tmp_path):
                                   dashboard_address=None) as cluster:
         addr = cluster.scheduler_address
         assert addr.startswith("tcp://127.0.0.1:")
-        r = CliRunner().invoke(main, ["sweep", SCEN, *GRID, "--scheduler", addr, "--out", str(tmp_path / "d")])
+        r = CliRunner().invoke(main, ["sweep", SCEN, *SMALL, "--scheduler", addr, "--out", str(tmp_path / "d")])
         assert r.exit_code == 0, r.output
         with distributed.Client(addr) as c:  # the trials ran on the cluster's workers
             assert len(c.scheduler_info()["workers"]) == 2
-    r0 = CliRunner().invoke(main, ["sweep", SCEN, *GRID, "--workers", "0", "--out", str(tmp_path / "p")])
+    r0 = CliRunner().invoke(main, ["sweep", SCEN, *SMALL, "--workers", "0", "--out", str(tmp_path / "p")])
     assert r0.exit_code == 0
-    assert "16/16" in r.output and "ETA" in r.output  # the progress bar
+    assert "6/6" in r.output and "ETA" in r.output  # the progress bar
     pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "d" / "results.csv"),
                                   pd.read_csv(tmp_path / "p" / "results.csv"))

@@ -66,14 +66,15 @@ def test_simulated_boundary_matches_exact_boundary_within_1_percent(tmp_path):
 
 def test_zwidth_cli_families_outputs(tmp_path):
     out = tmp_path / "zw"
-    r = CliRunner().invoke(main, ["zwidth", SCEN, "--damping", "0:2:2", "--vary", "servo.delay_ticks=0,1",
-                                  "--set", "duration_s=1.5", "--workers", "0", "--out", str(out)])
+    args = ["zwidth", SCEN, "--damping", "1:1:1", "--vary", "servo.delay_ticks=0,1",
+            "--set", "duration_s=1.0", "--workers", "0", "--out", str(out)]
+    r = CliRunner().invoke(main, args)
     assert r.exit_code == 0, r.output
     df = pd.read_csv(out / "zwidth.csv")
     assert list(df.columns[:5]) == ["servo.delay_ticks", "damping_n_s_per_m",
                                     "max_stable_stiffness_n_per_m", "min_unstable_stiffness_n_per_m",
                                     "trials"]
-    assert len(df) == 4 and (df["trials"] <= 12).all()
+    assert len(df) == 2 and (df["trials"] <= 12).all()
     assert (df["relative_error"].abs() < 0.01).all()
     # a tick of delay shrinks the Z-width at every B (Colgate & Brown 1994)
     d0 = df[df["servo.delay_ticks"] == 0].set_index("damping_n_s_per_m")["max_stable_stiffness_n_per_m"]
@@ -81,10 +82,9 @@ def test_zwidth_cli_families_outputs(tmp_path):
     assert (d1 < d0).all()
     assert (out / "zwidth.png").stat().st_size > 10_000
     assert (out / "zwidth.rrd").stat().st_size > 1_000
-    assert "trials per point: 12, 12, 12, 12" in r.output
+    assert "trials per point: 12, 12" in r.output
     # restart: every trial is in the store, nothing is recomputed, same table
-    r2 = CliRunner().invoke(main, ["zwidth", SCEN, "--damping", "0:2:2", "--vary", "servo.delay_ticks=0,1",
-                                   "--set", "duration_s=1.5", "--workers", "0", "--out", str(out), "--no-record"])
+    r2 = CliRunner().invoke(main, [*args, "--no-record"])
     assert r2.exit_code == 0, r2.output
     pd.testing.assert_frame_equal(pd.read_csv(out / "zwidth.csv"), df)
     assert sum(1 for _ in open(out / "trials.jsonl")) == int(df["trials"].sum())

@@ -94,8 +94,10 @@ def classify(x: np.ndarray, period_s: float, min_amplitude: float, diverged: boo
     if diverged or not np.all(np.isfinite(seg)):
         out["stability_verdict"] = "diverged"
         return out
-    head = seg[: max(2, seg.size // 10)]
-    a0 = 0.5 * float(np.ptp(head)) if head.size else 0.0  # the excitation's amplitude
+    # the excitation's amplitude: the largest deviation from the final mean in the first 2 %
+    # (a start at rest off equilibrium, or the first impact), before any growth
+    eq = float(seg[-max(2, seg.size // 8):].mean()) if seg.size else 0.0
+    a0 = float(np.max(np.abs(seg[: max(8, seg.size // 50)] - eq))) if seg.size else 0.0
     seg = seg[int(skip * seg.size):]
     amp = 0.5 * float(np.ptp(seg[-max(2, seg.size // 8):])) if seg.size else 0.0
     out["stability_amplitude_m"] = amp

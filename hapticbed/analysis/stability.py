@@ -19,7 +19,7 @@ Verdict: `diverged` (the loop stopped or the signal is not finite); `stable` (th
 fell below the floor, or late growth per cycle < 1 - tol and the final amplitude is no larger
 than the excitation's); `unstable` (late growth per cycle > 1 + tol); otherwise
 `limit_cycle` (bounded above the floor: constant amplitude, or decaying again after growing
-past the excitation, e.g. a contact that grew into bouncing). Without any oscillation to fit
+past the excitation, or a contact still bouncing off the wall in the analysis window). Without any oscillation to fit
 (fewer than 4 cycles, real poles), a motion shrinking since mid-window is stable.
 tol = 2e-5 per cycle for the AR(2) estimate (a noise-free MuJoCo RK4 run resolves ~1e-7),
 2e-3 for the envelope (sampling jitter of the peaks).
@@ -87,17 +87,20 @@ def envelope(x: np.ndarray, period_s: float) -> dict[str, float] | None:
 
 
 def classify(x: np.ndarray, period_s: float, min_amplitude: float, diverged: bool = False,
-             start: int = 0, skip: float = 0.25, tol: float = GROWTH_TOL_PER_CYCLE) -> dict[str, Any]:
-    """Verdict and evidence for the oscillation of `x` (e.g. contact depth) from `start` on."""
+             start: int = 0, skip: float = 0.25, tol: float = GROWTH_TOL_PER_CYCLE,
+             contact_hysteresis: float | None = None) -> dict[str, Any]:
+    """Verdict and evidence for the oscillation of `x` (e.g. contact depth) from `start` on.
+    With `contact_hysteresis`, x is a contact depth and a contact still being lost in the
+    analysis window (x < -hysteresis: still bouncing) is never `stable`."""
     out: dict[str, Any] = {k: None for k in NAMES}
     seg = np.asarray(x, dtype=float)[start:]
     if diverged or not np.all(np.isfinite(seg)):
         out["stability_verdict"] = "diverged"
         return out
-    # the excitation's amplitude: the largest deviation from the final mean in the first 2 %
+    # the excitation amplitude: the largest deviation from the final mean in the first 8 ticks
     # (a start at rest off equilibrium, or the first impact), before any growth
     eq = float(seg[-max(2, seg.size // 8):].mean()) if seg.size else 0.0
-    a0 = float(np.max(np.abs(seg[: max(8, seg.size // 50)] - eq))) if seg.size else 0.0
+    a0 = float(np.max(np.abs(seg[:8] - eq))) if seg.size else 0.0
     seg = seg[int(skip * seg.size):]
     amp = 0.5 * float(np.ptp(seg[-max(2, seg.size // 8):])) if seg.size else 0.0
     out["stability_amplitude_m"] = amp
@@ -113,17 +116,21 @@ def classify(x: np.ndarray, period_s: float, min_amplitude: float, diverged: boo
         tol = max(tol, ENVELOPE_TOL_PER_CYCLE)
     else:  # no oscillation to fit: a monotone settle is stable, anything else is not
         mid = seg[seg.size // 2: seg.size // 2 + max(2, seg.size // 8)]
-        settling = amp < 0.5 * float(np.ptp(mid)) and amp < a0
+        settling = amp < 0.5 * float(np.ptp(mid)) and amp <= 1.5 * a0
+        if contact_hysteresis is not None and np.any(seg < -contact_hysteresis):
+            settling = False
         out.update(stability_verdict="stable" if settling else "unstable", stability_method="trend")
         return out
     freq = max(freq, 1e-9)
     g = math.exp(max(-700.0, min(700.0, sigma / freq)))
     if g > 1.0 + tol:
         verdict = "unstable"
-    elif g < 1.0 - tol and amp <= a0:
+    elif g < 1.0 - tol and amp <= 1.5 * a0:  # 1.5: slack for the mean of a few cycles
         verdict = "stable"
     else:  # bounded: constant amplitude, or decaying now after growing past the excitation
         verdict = "limit_cycle"
+    if verdict == "stable" and contact_hysteresis is not None and np.any(seg < -contact_hysteresis):
+        verdict = "limit_cycle"  # still bouncing off the wall at the end of the run
     out.update(stability_verdict=verdict, stability_growth_per_cycle=g,
                stability_growth_rate_per_s=sigma, stability_frequency_hz=freq,
                stability_cycles=freq * seg.size * period_s, stability_method=method)
@@ -140,4 +147,5 @@ def of_result(res) -> dict[str, Any]:
         inside = np.flatnonzero(depth > 0.0)
         start = int(inside[0]) if inside.size else depth.size
     return classify(sig, s.servo_period_s, s.metrics.limit_cycle_min_amplitude_m,
-                    diverged=res.diverged_at_s is not None, start=start)
+                    diverged=res.diverged_at_s is not None, start=start,
+                    contact_hysteresis=s.metrics.bounce_hysteresis_m if depth is not None else None)

@@ -81,7 +81,8 @@ def sweep(scenario_file, params, sets, workers, scheduler, out_dir) -> None:
             fail(f"{scenario_file}: {str(exc).split(': ', 1)[-1]}")
     out = Path(out_dir)
     store = sw.Store(out / "trials.jsonl")
-    before = sum(1 for ov in overrides if sw.trial_key(sw.trial_scenario(base, ov)) in store)
+    old_keys = set(store.rows)
+    before = sum(1 for ov in overrides if sw.trial_key(sw.trial_scenario(base, ov)) in old_keys)
     click.echo(f"{s.name}: {len(overrides)} trials, {before} already done, computing {len(overrides) - before}")
     t_start = time.perf_counter()
     with _executor(workers, scheduler) as ex:
@@ -108,14 +109,13 @@ def sweep(scenario_file, params, sets, workers, scheduler, out_dir) -> None:
         "trials_per_s": computed / wall if wall > 0 and computed else None,
         "physics_steps_per_s_in_trials": steps / trial_time if trial_time > 0 else None,
     }
-    if computed:  # sweep physics throughput against bare mj_step on the same model, here
-        new = [r for r, ov in zip(rows, overrides) if r is not None]
-        steps_now = sum(r["physics_steps"] for r in new[-computed:]) if computed == len(rows) else None
+    if computed and wall > 0:  # sweep physics throughput against bare mj_step, same model, here
+        fresh = {r["key"]: r for r in rows if r["key"] not in old_keys}
+        steps_now = sum(r["physics_steps"] for r in fresh.values())
         bare = sw.bare_step_rate(base)
         summary["bare_mj_step_steps_per_s"] = bare
-        if steps_now is not None and wall > 0:
-            summary["sweep_physics_steps_per_s"] = steps_now / wall
-            summary["sweep_to_bare_mj_step_ratio"] = steps_now / wall / bare
+        summary["sweep_physics_steps_per_s"] = steps_now / wall
+        summary["sweep_to_bare_mj_step_ratio"] = steps_now / wall / bare
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
     click.echo(f"done: {computed} computed, {before} reused in {wall:.1f} s (+{startup:.1f} s start-up); "
                f"status {summary['status']}; verdicts {summary['verdicts']}")

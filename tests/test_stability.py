@@ -73,3 +73,13 @@ def test_quantization_limit_cycle_is_bounded_and_reported():
     m = Loop(s.with_(**excite(s, k, 0.0))).run().metrics
     assert m["stability_verdict"] == "limit_cycle"
     assert m["stability_amplitude_m"] > 1e-4 / 2  # above half an encoder count
+
+
+def test_koul_falling_mass_verdicts():
+    # Koul et al. Fig. 10: the undamped 10 kN/m wall keeps bouncing (limit cycle), the same
+    # wall with 30 N s/m settles (stable).
+    lc = Loop(scn.load("scenarios/koul_falling_mass_limit_cycle.toml").with_(**{"record.enabled": False})).run()
+    st = Loop(scn.load("scenarios/koul_falling_mass_stable.toml").with_(**{"record.enabled": False})).run()
+    assert lc.metrics["stability_verdict"] == "limit_cycle"
+    assert lc.metrics["stability_amplitude_m"] > 1e-3  # bouncing millimetres off the wall
+    assert st.metrics["stability_verdict"] == "stable"

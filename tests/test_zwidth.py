@@ -107,3 +107,17 @@ def test_passivity_is_conservative():
         an = bounds.bounds(s, b)
         assert an["passivity_max_stiffness_n_per_m"] <= an["analytic_max_stiffness_n_per_m"] * (1 + 1e-9)
     assert math.isclose(bounds.bounds(s, 0.0)["passivity_max_stiffness_n_per_m"], 1000.0)
+
+
+def test_fivebar_zwidth_along_the_wall_normal(tmp_path):
+    # Koul et al. Fig. 10 on the vertical five-bar: 10 kN/m is beyond the undamped boundary and
+    # inside the boundary at B = 30 N s/m.
+    out = tmp_path / "koul"
+    r = CliRunner().invoke(main, ["zwidth", "scenarios/koul_zwidth.toml", "--damping", "0:30:2",
+                                  "--max-trials", "8",
+                                  "--workers", "0", "--no-record", "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    df = pd.read_csv(out / "zwidth.csv").set_index("damping_n_s_per_m")
+    assert (df["trials"] <= 8).all()
+    assert df.loc[0.0, "min_unstable_stiffness_n_per_m"] < 10000.0 < df.loc[30.0, "max_stable_stiffness_n_per_m"]
+    assert df["analytic_max_stiffness_n_per_m"].isna().all()  # no closed form for the linkage

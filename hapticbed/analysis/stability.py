@@ -20,7 +20,8 @@ fell below the floor, or late growth per cycle < 1 - tol and the final amplitude
 than the excitation's); `unstable` (late growth per cycle > 1 + tol); otherwise
 `limit_cycle` (bounded above the floor: constant amplitude, or decaying again after growing
 past the excitation, or a contact still bouncing off the wall in the analysis window). Without any oscillation to fit
-(fewer than 4 cycles, real poles), a motion shrinking since mid-window is stable.
+(fewer than 4 cycles, real poles), a motion no faster at the end than at mid-window is
+stable (an overdamped settle or creep), a faster one is not (a real pole outside |z| = 1).
 tol = 2e-5 per cycle for the AR(2) estimate (a noise-free MuJoCo RK4 run resolves ~1e-7),
 2e-3 for the envelope (sampling jitter of the peaks).
 """
@@ -114,9 +115,9 @@ def classify(x: np.ndarray, period_s: float, min_amplitude: float, diverged: boo
     elif env is not None:
         sigma, freq, method = env["sigma_late_per_s"], env["frequency_hz"], "envelope"
         tol = max(tol, ENVELOPE_TOL_PER_CYCLE)
-    else:  # no oscillation to fit: a monotone settle is stable, anything else is not
+    else:  # no oscillation to fit: a settle or a slow creep is stable, a runaway is not
         mid = seg[seg.size // 2: seg.size // 2 + max(2, seg.size // 8)]
-        settling = amp < 0.5 * float(np.ptp(mid)) and amp <= 1.5 * a0
+        settling = amp <= 1.05 * 0.5 * float(np.ptp(mid)) and amp <= 1.5 * a0
         if contact_hysteresis is not None and np.any(seg < -contact_hysteresis):
             settling = False
         out.update(stability_verdict="stable" if settling else "unstable", stability_method="trend")

@@ -14,8 +14,6 @@ import click
 from hapticbed import scenario as scn
 from hapticbed.registry import BLOCKS, ConfigError
 
-UNITS = {"_s": "s", "_m": "m", "_n": "N", "_j": "J", "_hz": "Hz"}
-
 
 def fail(message: str) -> None:
     click.echo(f"error: {message}", err=True)
@@ -172,6 +170,10 @@ main.add_command(interact)
 from hapticbed.freqresp import command as _freqresp  # noqa: E402
 
 main.add_command(_freqresp)
+from hapticbed import sweep_cli  # noqa: E402  (issue 5: sweeps and Z-width maps)
+
+main.add_command(sweep_cli.sweep)
+main.add_command(sweep_cli.zwidth)
 
 if __name__ == "__main__":
     main()

@@ -152,8 +152,8 @@ def bench(duration_s: float, repeat: int) -> None:
     click.echo(b.report(b.run(duration_s, repeat)))
 
 
+from hapticbed.analysis.compare import compare_command  # noqa: E402  (issue 3: side-by-side runs)
 from hapticbed.analysis.fme import fme_command  # noqa: E402  (issue 3: Kwon & Song FME)
-from hapticbed.compare import compare_command  # noqa: E402  (issue 3: side-by-side runs)
 
 main.add_command(fme_command)
 main.add_command(compare_command)
@@ -167,7 +167,7 @@ main.add_command(rerun)
 from hapticbed.cli_interact import interact  # noqa: E402
 
 main.add_command(interact)
-from hapticbed.freqresp import command as _freqresp  # noqa: E402
+from hapticbed.analysis.freqresp import command as _freqresp  # noqa: E402
 
 main.add_command(_freqresp)
 from hapticbed import sweep_cli  # noqa: E402  (issue 5: sweeps and Z-width maps)

@@ -22,8 +22,9 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from hapticbed import actuation, devices, ftsensor, rendering, sensing
+from hapticbed import actuation, devices, rendering, sensing
 from hapticbed.rendering.base import LoopContext
+from hapticbed.sensing import ftsensor
 
 
 @dataclass

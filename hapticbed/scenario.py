@@ -27,8 +27,8 @@ from pydantic import (
 
 import hapticbed.blocks  # noqa: F401  (registers the built-in blocks)
 from hapticbed import expect
-from hapticbed.ftsensor import ForceSensorParams
 from hapticbed.registry import BLOCKS, Block, BlockError, json_default, locate
+from hapticbed.sensing.ftsensor import ForceSensorParams
 
 
 class ScenarioError(Exception):

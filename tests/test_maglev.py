@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from hapticbed import scenario
-from hapticbed.estimation_model import KalmanForce, tune_process_noise, velocity_bandwidth_hz
+from hapticbed.actuation.lorentz import LorentzParams, continuous_current
+from hapticbed.estimation.model_based import KalmanForce, tune_process_noise, velocity_bandwidth_hz
 from hapticbed.loop import Loop
-from hapticbed.lorentz import LorentzParams, continuous_current
 from hapticbed.rendering.contact6 import LINE, PLANAR, POINT, contact_mode
 from hapticbed.rendering.impedance import KP_MAX
 
@@ -317,7 +317,7 @@ def test_rate_control_moves_then_switches_to_position_control():
 
 # ---------------------------------------------------------------------- frequency response
 def test_frequency_response_sim_matches_analysis_and_shows_the_200_hz_limit():
-    from hapticbed import freqresp
+    from hapticbed.analysis import freqresp
 
     s = scenario.load(SCN / "maglev_freqresp.toml").with_(**{
         "environment.excitation.frequencies_hz": [5.0, 10.0, 20.0, 30.0, 40.0, 50.0, 80.0], "duration_s": 2.95})

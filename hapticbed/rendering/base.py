@@ -27,8 +27,8 @@ class LoopContext:
     the servo period, the tick count, the scenario, and `probes`, a list a block may append
     `probe(m, d)` callables to, run after every physics step, and `tick`, refreshed by the
     loop every tick before the renderer runs: [q, q' estimate, J, F/T force at the handle]
-    (what the controller knows; hapticbed.ftsensor). Blocks may also share objects through
-    attributes they set at reset (e.g. `brake_force`, see hapticbed.allocation)."""
+    (what the controller knows; hapticbed.sensing.ftsensor). Blocks may also share objects through
+    attributes they set at reset (e.g. `brake_force`, see hapticbed.actuation.hhd)."""
 
     def __init__(self, device, period_s: float, n_ticks: int, scenario) -> None:
         self.device = device

@@ -9,7 +9,7 @@ gamma = 1.6e6 N s^3/m^3, 100 N at 40 mm/s, saturated at ~100 N (the device gives
 everywhere, 100 N in most of its workspace).
 
 The hybrid wall adds the brake element of Fig. 6: on contact it asks for a force
-`brake_force_n` along n from the brakes (`ctx.brake_force`, hapticbed.allocation), which engage
+`brake_force_n` along n from the brakes (`ctx.brake_force`, hapticbed.actuation.hhd), which engage
 only on joints whose motion that force opposes: the handle is stopped and held while pushed
 in, and released as soon as it moves out. The spring wall of the active and PO/PC systems is
 rendering.wall with damping 0 (15 N/mm).

@@ -22,7 +22,7 @@ active joint (`[actuation] type = "hhd"`), in one of the paper's three modes (Se
 What cannot be rendered is reported every tick (channel `unrealised_torque_n_m`, the sum over
 joints of |dropped torque| at the joints) and over the run (`unrealised_torque_fraction`,
 the ratio of the dropped to the desired torque impulse). Brake commands, the brakes' torque
-and the passivity measurement are hapticbed.brake's. Everything per tick is scalars.
+and the passivity measurement are hapticbed.actuation.brake's. Everything per tick is scalars.
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ from pydantic import Field
 
 from hapticbed import metrics as metrics_mod
 from hapticbed.actuation import Allocator
-from hapticbed.brake import BrakeParams, ParticleBrakes
+from hapticbed.actuation.brake import BrakeParams, ParticleBrakes
 from hapticbed.registry import Block, ConfigError, allocators
 
 
@@ -50,7 +50,7 @@ class HybridParams(Block):
 
     @property
     def needs_force_sensor(self) -> bool:
-        """The brake logic uses the handle F/T sensor (hapticbed.ftsensor)."""
+        """The brake logic uses the handle F/T sensor (hapticbed.sensing.ftsensor)."""
         return self.mode != "motor"
 
     def build(self, device) -> HybridAllocator:

@@ -1,11 +1,11 @@
 """The maglev paper's figures from their scenarios (Berkelman, Butler & Hollis 1995), as PNGs:
 
-    Fig. 3  closed-loop vertical position response (hapticbed.freqresp, maglev_freqresp)
+    Fig. 3  closed-loop vertical position response (hapticbed.analysis.freqresp, maglev_freqresp)
     Fig. 4  position from the sensor and from the estimator (maglev_estimator)
     Fig. 5  force magnitude over the 1 mm square virtual box (maglev_box)
     Fig. 6  position and force during a collision with a stiff surface (maglev_collision)
 
-Run: `python -m hapticbed.maglev_figures [OUT_DIR] [--short]`. The estimator trace is replayed
+Run: `python -m hapticbed.analysis.maglev_figures [OUT_DIR] [--short]`. The estimator trace is replayed
 offline from the run's measured poses and commanded wrenches through a fresh copy of the run's
 estimator: the same deterministic equations the loop ran, so the trace is what it used.
 """
@@ -20,7 +20,7 @@ import numpy as np
 from hapticbed import scenario
 from hapticbed.loop import Loop
 
-SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
+SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 GRIP_M = 0.04857  # models/maglev.xml: top of the ball grip above the centre of mass
 
 
@@ -122,7 +122,7 @@ def fig6(out: Path) -> Path:
 
 
 def fig3(out: Path) -> Path:
-    from hapticbed import freqresp
+    from hapticbed.analysis import freqresp
 
     s = scenario.load(SCENARIOS / "maglev_freqresp.toml")
     ubc = {"servo.rate_hz": 200.0, "estimator": {"type": "difference"},

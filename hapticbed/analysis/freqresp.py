@@ -9,7 +9,7 @@ Analytic (python-control, the same model): per axis
     plant    P(s) = 1 / ((tau_a s + 1)(m s^2 + b s + k))      amplifier lag, inertia, eddy
              damping, residual stiffness (models/maglev.xml), discretised with a ZOH at T
     delay    z^-n (servo.delay_ticks)
-    observer the steady-state Kalman of the run (hapticbed.estimation_model) with the
+    observer the steady-state Kalman of the run (hapticbed.estimation.model_based) with the
              high-passed commanded force as input (and, with control_lookahead_ticks, the
              controller's position x_post + c v_post instead of y):
              x-_(k+1) = F (I - K H) x-_k + F K y_k + G (1 - a)(u_k - ubar_(k-1)),
@@ -29,7 +29,7 @@ import click
 import control as ct
 import numpy as np
 
-from hapticbed.estimation_model import steady_gain
+from hapticbed.estimation.model_based import steady_gain
 
 
 def measure(res, skip_cycles: int = 2) -> tuple[np.ndarray, np.ndarray]:

@@ -13,7 +13,7 @@ exactly this). Because the commanded force enters the model, the closed-loop res
 setpoint does not see the filter's lag (separation principle); only disturbances (the hand,
 unmodelled dynamics) are filtered. A plain constant-velocity filter at the same 25 Hz in the
 velocity path makes the paper's maximum gains unstable (a pole at |z| = 1.02; see
-hapticbed.freqresp), which is why the paper's estimator must have used the model.
+hapticbed.analysis.freqresp), which is why the paper's estimator must have used the model.
 
 Constant forces the model does not know (the weight the feed-forward cancels, the hand's
 static push) would bias the velocity estimate of such a filter: an unknown constant

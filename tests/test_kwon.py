@@ -182,14 +182,82 @@ def test_hybrid_wall_never_bounces_and_is_stable(walls):
 def test_hybrid_steady_state_error_grows_with_speed(walls):
     """The brake stops the handle where it is and never pushes it back out: the faster the
     contact the deeper it stays. (The paper's "larger than the other two" is NOT asserted:
-    here the 4 N m drag per joint and the saturated damper stop the handle within ~1 mm,
-    shallower than a settled spring wall's F/K; see the README's Table 1 notes.)"""
+    the handle is stopped within a few ms, see the next test, shallower than a settled spring
+    wall's F/K; the README's Table 1 notes give the numbers.)"""
     weak = walls["hybrid_weak"].metrics["steady_state_error_m"]
     strong = walls["hybrid_strong"].metrics["steady_state_error_m"]
     assert 0.0 < weak < strong
     for name in ("hybrid_weak", "hybrid_strong"):  # it stays where it stopped: no push-back
         m = walls[name].metrics
         assert m["steady_state_error_m"] == pytest.approx(m["max_penetration_m"], rel=0.05)
+
+
+def _contact_speed_and_push(res):
+    """Speed into the wall at the first tick inside, and the largest push into it (F/T)."""
+    n = np.asarray(res.scenario.environment.normal)
+    i0 = int(np.flatnonzero(res.depth > 0.0)[0])
+    push = -(np.stack([res.channels["ft_x"], res.channels["ft_y"]], axis=1) @ n)
+    return float(-(res.v_true[i0] @ n)), float(push.max())
+
+
+def test_hybrid_penetration_is_bounded_by_the_brake_rise(walls):
+    """Why the hybrid's steady-state error is small here. On contact the brakes are commanded
+    F_b (brake_force_n, 400 N); through the first-order lag tau (50 ms) they give
+    F_b (1 - exp(-t/tau)) and, once that exceeds the hand's push F_h, the handle is held (a
+    joint at rest stays at rest while the friction limit exceeds the applied torque). Inside,
+    the handle never speeds up (damper + the brakes' drag exceed the push), so
+        penetration <= v_c tau ln(F_b / (F_b - F_h))
+    with the brakes alone doing the stopping (conservative: the damper and the 4 N m drag per
+    joint help). The paper's 1.2 mm / ~20 mm need the handle to keep moving ~50-130 ms, i.e.
+    F_b within ~1.6x / ~1.1x of what the brake must hold."""
+    for name in ("hybrid_weak", "hybrid_strong"):
+        res = walls[name]
+        v_c, f_h = _contact_speed_and_push(res)
+        env, tau = res.scenario.environment, res.scenario.actuation.brake.time_constant_s
+        assert env.brake_push_gain == 0.0 and f_h < env.brake_force_n
+        bound = v_c * tau * math.log(env.brake_force_n / (env.brake_force_n - f_h))
+        assert 0.0 < res.metrics["max_penetration_m"] <= bound
+
+
+def test_hybrid_brake_is_what_holds_the_handle():
+    """The same strong contact with no brake command (the motor damper and the brakes' drag
+    only): the 100 N push exceeds the 23 N drag and drives the handle on at the damper's
+    speed, far deeper than the brake-rise bound above (3 mm)."""
+    res = run("hybrid_strong", duration_s=0.8,
+              environment={"type": "damper_wall", "normal": [0.0, -1.0], "offset_m": -0.22})
+    v_c, f_h = _contact_speed_and_push(res)
+    bound = v_c * 0.05 * math.log(400.0 / (400.0 - f_h))
+    assert res.metrics["max_penetration_m"] > 2.0 * bound
+    assert res.metrics["bounces"] == 0  # the damper never pushes out either
+
+
+def test_hybrid_brake_push_law():
+    """brake_push_gain: the brakes are asked for brake_force_n + k x the operator's measured
+    push into the wall (F/T), on contact only; pulling on the handle asks for no extra."""
+    from hapticbed.rendering.damper import DamperWall
+
+    w = DamperWall((0.0, -1.0), -0.22, 3, 1.6e6, 100.0, 5.0, 1.5)
+
+    class Ctx:
+        class device:
+            n_task = 2
+            name = "fivebar"
+
+        class scenario:
+            class actuation:
+                type = "hhd"
+
+        tick = [None, None, None, [0.0, 20.0]]  # the operator pushes 20 N into the wall (+y)
+
+    w.reset(Ctx)
+    assert Ctx.brake_force is w.brake
+    w.force(0.0, [0.0, 0.21], [0.0, 0.01])  # outside: nothing
+    assert w.brake == [0.0, 0.0]
+    w.force(0.0, [0.0, 0.23], [0.0, 0.01])
+    assert w.brake == pytest.approx([0.0, -(5.0 + 1.5 * 20.0)])
+    Ctx.tick[3][:] = [0.0, -3.0]  # pulling out: the constant part only
+    w.force(0.0, [0.0, 0.23], [0.0, -0.01])
+    assert w.brake == pytest.approx([0.0, -5.0])
 
 
 def test_pocp_takes_energy_out_of_the_oscillating_active_wall(walls):
@@ -327,6 +395,7 @@ def test_brake_probe_catches_the_default_solreffriction():
     ("friction_hybrid_weak.toml", 'actuation.mode="motor"', "actuation: expected type 'hhd'"),
     ("hybrid_weak.toml", "actuation.brake.time_constant_s=-1", "actuation.brake.time_constant_s"),
     ("pocp_weak.toml", 'passivity.observe="force"', "passivity.observe"),
+    ("hybrid_weak.toml", "environment.brake_force_n=0", "environment: expected brake_force_n > 0"),
 ])
 def test_bad_kwon_input_is_one_line_exit_2(tmp_path, name, sets, what):
     from click.testing import CliRunner

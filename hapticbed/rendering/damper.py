@@ -8,10 +8,16 @@ actuator limits, the output force is saturated to the maximum force"). Kwon & So
 gamma = 1.6e6 N s^3/m^3, 100 N at 40 mm/s, saturated at ~100 N (the device gives > 80 N
 everywhere, 100 N in most of its workspace).
 
-The hybrid wall adds the brake element of Fig. 6: on contact it asks for a force
-`brake_force_n` along n from the brakes (`ctx.brake_force`, hapticbed.allocation), which engage
-only on joints whose motion that force opposes: the handle is stopped and held while pushed
-in, and released as soon as it moves out. The spring wall of the active and PO/PC systems is
+The hybrid wall adds the brake element of Fig. 6: on contact it asks for a force along n from
+the brakes (`ctx.brake_force`, hapticbed.allocation), which engage only on joints whose motion
+that force opposes: the handle is stopped and held while pushed in, and released as soon as it
+moves out. The force asked is
+    F_b = brake_force_n + brake_push_gain * max(0, -n . F_ft),
+a constant level plus, optionally, a multiple of the operator's push into the wall measured by
+the handle F/T sensor (Kwon & Song Sec. 3: "the force applied by the user [is] an input to the
+brake control algorithm"; gain k > 1 holds the push with a margin k - 1). Through the brakes'
+first-order lag tau a command F_b reaches a needed holding force F_need after
+tau ln(F_b / (F_b - F_need)): the command level, not tau alone, sets how long the handle moves. The spring wall of the active and PO/PC systems is
 rendering.wall with damping 0 (15 N/mm).
 """
 
@@ -23,7 +29,7 @@ from operator import mul
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import Field, field_validator
+from pydantic import Field, field_validator, model_validator
 
 from hapticbed.registry import Block, ConfigError, renderers
 from hapticbed.rendering.base import LoopContext, Renderer
@@ -68,27 +74,36 @@ class HybridWallParams(Block):
     offset_m: float = 0.1
     coefficient: float = Field(1.6e6, ge=0, description="gamma, N s^3/m^3")
     max_force_n: float = Field(100.0, gt=0)
-    brake_force_n: float = Field(400.0, gt=0)
+    brake_force_n: float = Field(400.0, ge=0)
+    brake_push_gain: float = Field(0.0, ge=0)
 
     @field_validator("normal")
     @classmethod
     def _normal(cls, v: tuple[float, ...]) -> tuple[float, ...]:
         return _unit(v)
 
+    @model_validator(mode="after")
+    def _some_brake(self) -> HybridWallParams:
+        if self.brake_force_n <= 0 and self.brake_push_gain <= 0:
+            raise ValueError("brake_force_n > 0 or brake_push_gain > 0 (a hybrid wall brakes)")
+        return self
+
     def build(self) -> DamperWall:
         return DamperWall(self.normal, self.offset_m, 3, self.coefficient, self.max_force_n,
-                          self.brake_force_n)
+                          self.brake_force_n, self.brake_push_gain)
 
 
 class DamperWall(Renderer):
     def __init__(self, normal: Sequence[float], offset_m: float, exponent: int,
-                 coefficient: float, max_force_n: float, brake_force_n: float) -> None:
+                 coefficient: float, max_force_n: float, brake_force_n: float,
+                 brake_push_gain: float = 0.0) -> None:
         self.n = [float(c) for c in normal]
         self.offset = float(offset_m)
         self.k = int(exponent)
         self.c = float(coefficient)
         self.fmax = float(max_force_n)
         self.fb = float(brake_force_n)
+        self.gain = float(brake_push_gain)
 
     def reset(self, ctx: LoopContext) -> None:
         if len(self.n) != ctx.device.n_task:
@@ -96,12 +111,13 @@ class DamperWall(Renderer):
                               f"the {ctx.device.name} device, got {len(self.n)}")
         self.zero = [0.0] * len(self.n)
         self.brake = None
-        if self.fb > 0:
+        if self.fb > 0 or self.gain > 0:
             if getattr(ctx.scenario.actuation, "type", None) != "hhd":
                 raise ConfigError("actuation.type: expected 'hhd' (motors and brakes) for a "
                                   "wall with brake_force_n > 0")
             self.brake = [0.0] * len(self.n)
             ctx.brake_force = self.brake  # read by the allocator every tick
+            self.tick = ctx.tick  # [q, qd, J, F/T]: the F/T push for brake_push_gain
 
     def force(self, t: float, x: Sequence[float], v: Sequence[float]) -> list[float]:
         n = self.n
@@ -113,6 +129,10 @@ class DamperWall(Renderer):
             return self.zero
         if brake is not None:
             fb = self.fb
+            if self.gain > 0.0:  # hold the operator's measured push into the wall
+                push = -sum(map(mul, n, self.tick[3]))
+                if push > 0.0:
+                    fb += self.gain * push
             brake[:] = [fb * c for c in n]
         vin = -sum(map(mul, n, v))
         if vin <= 0.0:

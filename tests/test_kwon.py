@@ -221,8 +221,9 @@ def test_hybrid_penetration_is_bounded_by_the_brake_rise(walls):
 
 def test_hybrid_brake_is_what_holds_the_handle():
     """The same strong contact with no brake command (the motor damper and the brakes' drag
-    only): the 100 N push exceeds the 23 N drag and drives the handle on at the damper's
-    speed, far deeper than the brake-rise bound above (3 mm)."""
+    only): the ~110 N push exceeds the 23 N drag by ~85 N, which the damper balances at
+    (85 / 1.6e6)^(1/3) ~ 38 mm/s; over the ~0.3 s of push left after contact that is ~10 mm,
+    several times the brake-rise bound above (3 mm): asserted > 2x the bound."""
     res = run("hybrid_strong", duration_s=0.8,
               environment={"type": "damper_wall", "normal": [0.0, -1.0], "offset_m": -0.22})
     v_c, f_h = _contact_speed_and_push(res)

@@ -184,12 +184,14 @@ class Loop:
         width = nj + nt + nt + nt + nj + nm + nm
 
         read, est = self.sensor.read, self.estimator.update
-        ft_read, tick = self.ft.read, self.ctx.tick
+        ft_read, tick = self.ft.read, self.ctx.tick_list
+        use_tick = self.ctx.tick_used or self.ft.active  # an active F/T sensor records its reading
         feed = getattr(self.estimator, "feed", None)  # estimators that use the commanded force
         est_q = getattr(self.estimator, "control_position", None)  # control on the estimated pose
         kin, jt = dev.kinematics, dev.joint_torque
         force, allocate = self.renderer.force, self.allocator.allocate
         delay = actuation.DelayLine(s.servo.delay_ticks, nm).push
+        delayed = s.servo.delay_ticks > 0
         op_rows = self.operator.rows
         nctrl = nm + len(op_rows[0])
         ctrl, dq, dv, daf = d.ctrl, d.qpos, d.qvel, d.actuator_force
@@ -211,13 +213,14 @@ class Loop:
             q = read(qp, k)
             qd = est(q)
             x, v, jm = kin(q if est_q is None else est_q(), qd)
-            tick[:] = q, qd, jm, ft_read(k)  # what the controller knows, for any block
+            if use_tick:  # what the controller knows, for the blocks that read it
+                tick[:] = q, qd, jm, ft_read(k)
             f = force(t, x, v)
             tau = jt(jm, f)
             if feed is not None:
                 feed(tau)
             u = allocate(tau)
-            ua = delay(u)
+            ua = delay(u) if delayed else u
             ctrl[0:nctrl] = ua + op_rows[k]
             row = q + x + v + f + tau + u + ua
             if nch:

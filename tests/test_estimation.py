@@ -129,3 +129,24 @@ def test_kalman_tracks_a_constant_velocity_ramp():
     vn = run(est, y[:, None])[n // 2:, 0]
     # unbiased: the mean error over 1000 correlated samples within a few % of v0
     assert abs(vn.mean() - v0) < 0.02 * v0
+
+
+def test_filter_states_never_go_subnormal():
+    """A handle at rest between encoder counts feeds the filters a constant: their states
+    decay geometrically and, unflushed, reach subnormal floats after ~1000 ticks, on which
+    every downstream operation is 10-100x slower. They are flushed to exactly 0 instead."""
+    import sys
+
+    from hapticbed.estimation import FilteredDifference, Kalman
+
+    tiny = sys.float_info.min  # smallest normal float
+    for est in (FilteredDifference(1e-3, 2, 100.0), FilteredDifference(1e-3, 4, 50.0),
+                Kalman(1e-3, 1e3, 1e-10)):
+        est.reset([0.0, 0.0])
+        v = est.update([1e-3, -1e-3])  # one step, then rest
+        for _ in range(20000):
+            v = est.update([1e-3, -1e-3])
+            assert all(x == 0.0 or abs(x) >= tiny for x in v)
+        states = est.z if hasattr(est, "z") else [[s[1]] for s in est.state]
+        assert all(x == 0.0 or abs(x) >= tiny for row in states for x in row)
+        assert all(abs(x) < 1e-12 for x in v)  # at rest (exactly 0 for the IIR filters)

@@ -54,9 +54,18 @@ def butter_lowpass(order: int, cutoff_hz: float, rate_hz: float) -> tuple[np.nda
     return b / a[0], a / a[0]
 
 
+# States of recursive filters decay geometrically while the input is constant (a handle at
+# rest between encoder counts); below ~2e-308 they become subnormal floats, on which every
+# arithmetic operation downstream (velocity, force, torque) runs 10-100x slower: measured here,
+# the filtered-difference tick went from 1.7 us to ~9 us and the renderer's and allocator's
+# costs tripled. Values below TINY are flushed to 0 (a change < 1e-150 in any estimate).
+TINY = 1e-150
+
+
 class FilteredDifference(Estimator):
     """Backward difference then IIR low-pass, direct form II transposed, per axis:
-    o = b0 w + z0;  z_i = b_(i+1) w + z_(i+1) - a_(i+1) o;  z_(n-1) = b_n w - a_n o."""
+    o = b0 w + z0;  z_i = b_(i+1) w + z_(i+1) - a_(i+1) o;  z_(n-1) = b_n w - a_n o
+    (states below TINY flushed to zero)."""
 
     def __init__(self, period_s: float, order: int, cutoff_hz: float) -> None:
         self.inv_t = 1.0 / period_s
@@ -79,9 +88,11 @@ class FilteredDifference(Estimator):
             o = b0 * w + z[0]
             for i in range(last):
                 bi, ai = taps[i]
-                z[i] = bi * w + z[i + 1] - ai * o
+                zi = bi * w + z[i + 1] - ai * o
+                z[i] = zi if not -TINY < zi < TINY else 0.0
             bi, ai = taps[last]
-            z[last] = bi * w - ai * o
+            zi = bi * w - ai * o
+            z[last] = zi if not -TINY < zi < TINY else 0.0
             out.append(o)
         self.prev = y
         return out
@@ -94,8 +105,10 @@ class FilteredDifference(Estimator):
         for yi, pi, z in zip(y, self.prev, self.z):
             w = (yi - pi) * inv_t
             o = b0 * w + z[0]
-            z[0] = b1 * w + z[1] - a1 * o
-            z[1] = b2 * w - a2 * o
+            z0 = b1 * w + z[1] - a1 * o
+            z1 = b2 * w - a2 * o
+            z[0] = z0 if not -TINY < z0 < TINY else 0.0
+            z[1] = z1 if not -TINY < z1 < TINY else 0.0
             out.append(o)
         self.prev = y
         return out
@@ -156,6 +169,8 @@ class Kalman(Estimator):
             e = z - x0
             x0 += k0 * e
             x1 += k1 * e
+            if -TINY < x1 < TINY:  # see TINY: a decaying velocity estimate must not go subnormal
+                x1 = 0.0
             a = 1.0 - k0
             n00 = a * a * p00 + k0 * r * k0
             n01 = a * (p01 - k1 * p00) + k0 * r * k1

@@ -27,7 +27,8 @@ class LoopContext:
     the servo period, the tick count, the scenario, and `probes`, a list a block may append
     `probe(m, d)` callables to, run after every physics step, and `tick`, refreshed by the
     loop every tick before the renderer runs: [q, q' estimate, J, F/T force at the handle]
-    (what the controller knows; hapticbed.sensing.ftsensor). Blocks may also share objects through
+    (what the controller knows; hapticbed.sensing.ftsensor). The loop refreshes `tick` only if
+    some block asked for it (read `ctx.tick` at reset). Blocks may also share objects through
     attributes they set at reset (e.g. `brake_force`, see hapticbed.actuation.hhd)."""
 
     def __init__(self, device, period_s: float, n_ticks: int, scenario) -> None:
@@ -36,7 +37,14 @@ class LoopContext:
         self.n_ticks = n_ticks
         self.scenario = scenario
         self.probes: list = []
-        self.tick: list = [None, None, None, None]
+        self.tick_list: list = [None, None, None, None]
+        self.tick_used = False
+
+    @property
+    def tick(self) -> list:
+        """[q, q' estimate, J, F/T force], refreshed every tick once a block has asked for it."""
+        self.tick_used = True
+        return self.tick_list
 
 
 class Renderer:

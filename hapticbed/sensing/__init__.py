@@ -43,13 +43,17 @@ class Encoders:
             self.noise = (rng.normal(0.0, cfg.noise_std, size=(n_ticks + 1, len(self.adr))).tolist()
                           if cfg.noise_std > 0 else None)
 
+        self._taps = list(zip(self.adr, self.res, self.inv))
+
     def read(self, qpos: list[float], k: int) -> list[float]:
-        """Sensed coordinates at tick k from the full qpos (as a list)."""
-        if self.noise is not None:
-            q = [qpos[a] + e for a, e in zip(self.adr, self.noise[k])]
-        else:
-            q = [qpos[a] for a in self.adr]
-        if not self.quantized:
-            return q
+        """Sensed coordinates at tick k from the full qpos (as a list): noise added, then
+        rounded to the nearest count."""
         floor = math.floor
-        return [r * floor(a * i + 0.5) for a, r, i in zip(q, self.res, self.inv)]
+        if self.noise is not None:
+            if not self.quantized:
+                return [qpos[a] + e for a, e in zip(self.adr, self.noise[k])]
+            return [r * floor((qpos[a] + e) * i + 0.5)
+                    for (a, r, i), e in zip(self._taps, self.noise[k])]
+        if not self.quantized:
+            return [qpos[a] for a in self.adr]
+        return [r * floor(qpos[a] * i + 0.5) for a, r, i in self._taps]

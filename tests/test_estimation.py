@@ -109,7 +109,7 @@ def test_lean_kalman_equals_filterpy_over_a_long_noisy_sequence():
             p = np.array([[lean.state[i][2], lean.state[i][3]], [lean.state[i][3], lean.state[i][4]]])
             worst_x = max(worst_x, float(np.abs(x - kf.x[:, 0]).max() / np.abs(kf.x).max()))
             worst_p = max(worst_p, float(np.abs(p - kf.P).max() / np.abs(kf.P).max()))
-            assert v[i] == lean.state[i][1]
+            assert abs(v[i] - kf.x[1, 0]) <= 1e-12 * np.abs(kf.x).max()  # the returned velocity
     assert worst_x < 1e-12 and worst_p < 1e-12, (worst_x, worst_p)
 
 

@@ -410,9 +410,14 @@ def test_bad_kwon_input_is_one_line_exit_2(tmp_path, name, sets, what):
 
 
 def test_motor_mode_reports_the_ignored_brake_request():
+    """Motors only, the hybrid wall's brake request cannot be met: it is reported as
+    unrealised, no brake acts, and without the brake holding it the handle goes deeper."""
     res = run("hybrid_strong", duration_s=0.6, **{"actuation.mode": "motor"})
-    assert res.metrics["unrealised_torque_fraction"] == pytest.approx(1.0)
+    both = run("hybrid_strong", duration_s=0.6)
+    assert res.metrics["unrealised_torque_impulse_n_m_s"] > 0.0
     assert res.channels["brake_cmd_q1_n_m"].max() == 0.0
+    assert both.channels["brake_cmd_q1_n_m"].max() > 0.0
+    assert res.metrics["max_penetration_m"] > both.metrics["max_penetration_m"]
 
 
 def test_generic_motor_brake_split_on_the_spring_wall():

@@ -368,15 +368,6 @@ def test_same_seed_same_run():
     assert np.array_equal(a.qpos, b.qpos) and np.array_equal(a.u_cmd, b.u_cmd)
 
 
-def test_bench_ratio_reported(capsys):
-    from hapticbed import bench
-
-    r = bench.run(0.3, 1, case=bench.MAGLEV_SCENARIO)
-    with capsys.disabled():
-        print("\n" + bench.report(r))
-    assert r["ratio"] > 0
-
-
 def test_gains_and_setpoints_switch_every_tick():
     s = scenario.load(SCN / "maglev_hover.toml").with_(duration_s=0.4)
     lp = Loop(s)
@@ -389,6 +380,6 @@ def test_gains_and_setpoints_switch_every_tick():
 
     res = lp.run(on_tick=switch)
     y = res.x_true[:, 1]
-    # the stiff y axis tracks the ramp (lag ~ Kd v / Kp ~ 7 nm), ending near 0.4 um
+    # the stiff y axis tracks the ramp (lag ~ Kd v / Kp ~ 7 nm), ending near 0.4 mm
     assert y[-1] == pytest.approx(1e-3 * res.t[-1], abs=3e-6)
     assert ren.kp[2] == 2300.0

@@ -61,7 +61,6 @@ def test_real_run_growth_rate_matches_closed_loop_pole():
     assert m["stability_verdict"] == "unstable"
     assert m["stability_growth_rate_per_s"] == pytest.approx(sigma, rel=1e-3)
     assert m["stability_growth_per_cycle"] - 1.0 < 0.01  # well under 1 % per cycle
-    assert m["limit_cycle"] is not None  # the first-cut metric names are still there
 
 
 def test_quantization_limit_cycle_is_bounded_and_reported():

@@ -17,7 +17,7 @@ from hapticbed.registry import Block, allocators
 
 
 class Allocator:
-    """Base: `allocate(tau)` returns (saturated actuator commands, per-motor saturation flag)."""
+    """Base: `allocate(tau)` returns the saturated actuator commands (a list, one per motor)."""
 
     def reset(self, ctx) -> None:
         pass

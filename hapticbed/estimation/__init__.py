@@ -72,14 +72,14 @@ class FilteredDifference(Estimator):
         b, a = butter_lowpass(order, cutoff_hz, 1.0 / period_s)
         self.b, self.a = b.tolist(), a.tolist()
         self.taps = list(zip(self.b[1:], self.a[1:]))
+        if len(self.taps) == 2:  # order 2, the usual case: the unrolled recursion
+            self.update = self._update_biquad
 
     def reset(self, y0: Sequence[float]) -> None:
         self.prev = list(y0)
         self.z = [[0.0] * (len(self.b) - 1) for _ in y0]
 
     def update(self, y: Sequence[float]) -> list[float]:
-        if len(self.taps) == 2:
-            return self._update_biquad(y)
         b0, inv_t, taps = self.b[0], self.inv_t, self.taps
         last = len(taps) - 1
         out = []

@@ -35,6 +35,7 @@ import math
 from collections.abc import Sequence
 from typing import Annotated, Literal
 
+import mujoco
 import numpy as np
 from pydantic import Field
 from scipy import linalg
@@ -91,6 +92,20 @@ def tune_process_noise(period_s: float, measurement_noise: float, bandwidth_hz: 
     return math.exp(0.5 * (lo + hi))
 
 
+def sensed_inertia(dev) -> list[float]:
+    """Diagonal of the inertia at the sensed joints in the initial configuration: the full
+    joint-space M (mj_fullM) reduced through a closed chain, G^T M G, when the device maps its
+    sensed joint rates to all joint rates (the five-bar's `passive_velocity_map`)."""
+    m, d = dev.model, dev.data
+    full = np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, d, full)
+    mapping = getattr(dev, "passive_velocity_map", None)
+    if mapping is not None:
+        g = mapping(m, d)
+        return [float(v) for v in np.diag(g.T @ full @ g)]
+    return [float(full[i, i]) for i in dev.dof_adr]
+
+
 class KalmanForce(Kalman):
     """Kalman (scalars, filterpy equations) with the commanded force as a known input."""
 
@@ -107,9 +122,8 @@ class KalmanForce(Kalman):
     def bind(self, ctx) -> None:
         dev = ctx.device
         inertia = getattr(dev, "axis_inertia", None)
-        if inertia is None:  # generic device: the joint-space inertia diagonal at the sensed dofs
-            inertia = [float(v) for v in np.asarray(dev.data.qM if hasattr(dev.data, "qM")
-                                                     else dev.model.dof_M0)[dev.dof_adr]]
+        if inertia is None:  # generic device: the inertia seen at the sensed joints, at start
+            inertia = sensed_inertia(dev)
         t = self.t
         self.g = [(-0.5 * t * t / m, t / m) for m in inertia]
         self.ubar: list[float] | None = None

@@ -101,12 +101,10 @@ class Impedance(Renderer):
         weight = float(getattr(dev, "weight_n", 0.0)) if self.cfg.weight_feedforward else 0.0
         self.ff = [0.0, 0.0, weight, 0.0, 0.0, 0.0]
         self.mass_kg = float(getattr(dev, "axis_inertia", [1.0])[0])
-        self.inertia = list(getattr(dev, "axis_inertia", [1.0] * 6))
         self.kp, self.kd = list(self.kp0), list(self.kd0)
         self.sp, self.vsp = list(self.sp0), [0.0] * 6
         self.centre = list(self.cfg.compliance_centre_m)
         self.extra: list[float] | None = None  # one-tick additional wrench (braking impulse)
-        self.last = [0.0] * 6
 
     # -- switching (any time between ticks: from `update`, an on_tick hook, or a host) ----
     def set_gains(self, stiffness: Sequence[float] | None = None, damping: Sequence[float] | None = None) -> None:
@@ -162,7 +160,6 @@ class Impedance(Renderer):
         if self.extra is not None:
             w = [a + b for a, b in zip(w, self.extra)]
             self.extra = None
-        self.last = w
         return w
 
     def geometry(self) -> list[dict[str, Any]]:

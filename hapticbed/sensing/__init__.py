@@ -33,9 +33,9 @@ class Encoders:
         self.adr = list(device.qpos_adr)
         self.res = resolution(device, cfg)
         self.quantized = any(r > 0 for r in self.res)
-        if self.quantized and not all(r > 0 for r in self.res):
-            raise ValueError("either every sensed coordinate is quantized or none is")
+        # an axis with resolution 0 is ideal (read as is), even among quantized ones
         self.inv = [1.0 / r if r > 0 else 0.0 for r in self.res]
+        self.mixed = self.quantized and not all(r > 0 for r in self.res)
         std = getattr(device, "sensor_noise_std", None)  # per-axis (maglev), else one value
         if std is not None and max(std) > 0:
             self.noise = rng.normal(0.0, np.asarray(std), size=(n_ticks + 1, len(self.adr))).tolist()
@@ -49,6 +49,11 @@ class Encoders:
         """Sensed coordinates at tick k from the full qpos (as a list): noise added, then
         rounded to the nearest count."""
         floor = math.floor
+        if self.mixed:
+            q = [qpos[a] for a in self.adr]
+            if self.noise is not None:
+                q = [a + e for a, e in zip(q, self.noise[k])]
+            return [r * floor(a * i + 0.5) if r > 0 else a for a, r, i in zip(q, self.res, self.inv)]
         if self.noise is not None:
             if not self.quantized:
                 return [qpos[a] + e for a, e in zip(self.adr, self.noise[k])]

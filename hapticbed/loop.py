@@ -187,6 +187,7 @@ class Loop:
         ft_read, tick = self.ft.read, self.ctx.tick_list
         use_tick = self.ctx.tick_used or self.ft.active  # an active F/T sensor records its reading
         feed = getattr(self.estimator, "feed", None)  # estimators that use the commanded force
+        gen_force = dev.commanded_generalized_force
         est_q = getattr(self.estimator, "control_position", None)  # control on the estimated pose
         kin, jt = dev.kinematics, dev.joint_torque
         force, allocate = self.renderer.force, self.allocator.allocate
@@ -217,10 +218,10 @@ class Loop:
                 tick[:] = q, qd, jm, ft_read(k)
             f = force(t, x, v)
             tau = jt(jm, f)
-            if feed is not None:
-                feed(tau)
             u = allocate(tau)
             ua = delay(u) if delayed else u
+            if feed is not None:  # the force the plant will get: saturated and delayed
+                feed(gen_force(ua))
             ctrl[0:nctrl] = ua + op_rows[k]
             row = q + x + v + f + tau + u + ua
             if nch:

@@ -154,6 +154,12 @@ class Device:
         """tau = J^T f."""
         return [sum(map(mul, col, f)) for col in zip(*jm)]
 
+    def commanded_generalized_force(self, u: Sequence[float]) -> list[float]:
+        """Generalized force (joint torque / force) the motor commands u stand for, before the
+        motors' lag: gear x command (gain-1 actuators on joints). Used by estimators that take
+        the applied force as a known input (after saturation and the delay line)."""
+        return [g * x for g, x in zip(self.motor_gear, u)]
+
     # -- post-processing (arrays of samples) ----------------------------------------------
     def fk_batch(self, q: np.ndarray) -> np.ndarray:
         """(N, n_joints) -> (N, n_task)."""

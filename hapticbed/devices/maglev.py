@@ -20,6 +20,7 @@ hapticbed.sensing).
 from __future__ import annotations
 
 from collections.abc import Sequence
+from operator import mul
 from typing import Annotated, Literal
 
 import mujoco
@@ -134,6 +135,7 @@ class Maglev(Device):
         gain = np.array([m.actuator_gainprm[i, 0] for i in self.motor_ids])
         self.current_to_wrench = (self.moment0 * gain[:, None]).T  # W: w = W i
         self.coil_gain_n_per_a = gain
+        self._w_rows = self.current_to_wrench.tolist()
         # The estimator's plant: the flotor alone (Berkelman Sec. 5: "the plant model used only
         # the flotor inertia"), diagonal of the mass matrix at the centre without the hand.
         flotor = m.body("flotor").id
@@ -167,6 +169,10 @@ class Maglev(Device):
 
     def jacobian_batch(self, q: np.ndarray) -> np.ndarray:
         return np.broadcast_to(np.eye(6), (q.shape[0], 6, 6)).copy()
+
+    def commanded_generalized_force(self, u: Sequence[float]) -> list[float]:
+        """Wrench w = W i that the coil currents u stand for (centred map, before amplifier lag)."""
+        return [sum(map(mul, row, u)) for row in self._w_rows]
 
     def motor_generalized_force(self, coil_force: np.ndarray) -> np.ndarray:
         """(N, 6) coil forces (N) -> (N, 6) wrench on the flotor via the centred map."""

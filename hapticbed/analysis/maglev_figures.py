@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hapticbed import scenario
+from hapticbed import scenario, sensing
 from hapticbed.loop import Loop
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
@@ -34,9 +34,12 @@ def _plt():
 
 
 def estimator_trace(res) -> np.ndarray:
-    """(N, 6) position estimates the loop's estimator held at each tick."""
+    """(N, 6) position estimates the loop's estimator held at each tick: the same estimator,
+    built as the loop builds it, replayed on the measured poses and fed, as in the loop, the
+    force the plant got (saturated, delayed)."""
     s = res.scenario
-    est = s.estimator.build(s.servo_period_s, [0.0] * 6, 0.0)
+    res_axes = sensing.Encoders(res.device, s.sensing, 0, np.random.default_rng(0)).res
+    est = s.estimator.build(s.servo_period_s, res_axes, s.sensing.noise_std)
     if hasattr(est, "bind"):
         class Ctx:
             device = res.device
@@ -49,7 +52,7 @@ def estimator_trace(res) -> np.ndarray:
         est.update(res.q_meas[k].tolist())
         out[k] = [st[0] for st in est.state]
         if feed is not None:
-            feed(res.tau_cmd[k].tolist())
+            feed(res.device.commanded_generalized_force(res.u_applied[k].tolist()))
     return out
 
 

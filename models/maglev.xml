@@ -61,6 +61,37 @@
       <joint type="hinge" stiffness="0.009" damping="0.00018" limited="true" range="-0.061087 0.061087"
              solreflimit="0.0005 1" solimplimit="0.99 0.999 0.001"/>
     </default>
+    <!-- Structural compliance between the flotor's actuated shell and its sensed frame
+         (the structural resonance that limits the gains, Berkelman Sec. 5: "the maximum
+         stiffness and damping gains are limited by excitation of structural resonances"). The
+         coils push the SHELL (coils, frames, grip); the optical sensor reads the pose of the
+         photodiode boards' carrier at the box's centre; six joints between them (flex_x ..
+         flex_rz), one mode per axis. Not collocated: a coil force reaches the sensed body
+         through the mode, phase lagging by up to 180 deg above it, so that more feedback gain
+         (K, and B whose term grows with frequency) at the mode's frequency destabilises the
+         loop: this is why the paper's gains have a maximum. The paper gives no mode
+         parameters: per axis, the mode frequency f (stiffness k = mu (2 pi f)^2 on the reduced
+         mass mu of the two parts, 0.0896 kg / 2.24e-5 kg m^2 / 4.40e-5 kg m^2) with modal damping
+         zeta = 0.03 (a bolted light-alloy box, guess) is chosen so that with every axis at the
+         paper's maximum gains (23 N/mm, 0.165 N s/mm; 0.83 N m/deg, 0.0047 N m s/deg) the
+         exact sampled-loop bound (hapticbed.analysis.bounds) puts that stiffness 3.5 % below
+         the axis' K_max: f = 68.6 Hz (x, y), 66.2 Hz (z), 64.7 Hz (rx, ry), 55.5 Hz (rz).
+         Both parts have their centre of mass at the flotor's, so that translation and rotation
+         modes do not couple (docs/papers/maglev.md, "Structural modes"). -->
+    <default class="flex">
+      <joint limited="false"/>
+    </default>
+    <!-- Ribbon cables (Berkelman Sec. 5: "the notches in the response magnitude at 30 and 50 Hz are
+         due to resonances in the ribbon cables from the stator to the flotor"): each cable's
+         moving part is a mass on a spring hung on the sensed body (the cables carry the
+         photodiode signals), a vibration absorber whose natural frequency sqrt(k/m) = 30 and
+         50 Hz is an anti-resonance of the sensed pose. Guesses: vertical only (the paper
+         measured the vertical axis), 20 g each, damping ratio 0.03; their weight is carried by
+         the stator end (gravcomp); the stator-side stiffness is folded into the residual
+         10 N/m. -->
+    <default class="cable">
+      <joint type="slide" limited="false"/>
+    </default>
     <!-- Lorentz actuator: ctrl = coil current (A), force = k_f act with k_f = 2.0 N/A (guess:
          n B L of a ~100-turn coil, 0.4 T gap, 50 mm active length). Current limit 4.9 A: with
          k_f = 2 N/A one coil gives 9.8 N, the three vertical coils lift 29.4 N = the 9.4 N
@@ -92,13 +123,15 @@
 
     <!-- Flotor. Body origin = its centre of mass (every z below is measured from it). Weight
          9.4 N -> 0.9582 kg (Berkelman Sec. 5). The mass split is a guess that adds up to it:
-         six coils 6 x 80 g, hexagonal top frame 100 g, bottom frame with the photodiode boards
-         178.2 g, ball grip 200 g. The inertia is computed by MuJoCo from these shapes
-         (inertiafromgeom), not typed in. Geometry: the coils sit on the faces of a hexagon of
-         apothem a = 57.82 mm, chosen so that the same 9.8 N coils give both capacities:
-         three tangential coils at a give 3 x 9.8 N x a = 1.7 N m about the vertical
-         (Berkelman Sec. 5). The geometric centre of the box is 6.43 mm above the centre of
-         mass (the grip is heavy), hence the -0.00643 offsets. -->
+         the photodiode boards' carrier 100 g at the centre (the sensed body), and the shell
+         (the rigid flotor's parts scaled by 0.8582/0.9582 so that its centre of mass stays at
+         the centre): six coils 6 x 71.7 g, top frame 89.6 g, bottom frame 159.6 g, ball grip
+         179.1 g. The inertia is computed by MuJoCo from these shapes (inertiafromgeom), not
+         typed in. Geometry: the coils sit on the faces of a hexagon of apothem a = 57.82 mm,
+         chosen so that the same 9.8 N coils give both capacities: three tangential coils at a
+         give 3 x 9.8 N x a = 1.7 N m about the vertical (Berkelman Sec. 5). The geometric
+         centre of the box is 6.43 mm above the centre of mass (the grip is heavy), hence the
+         -0.00643 offsets. models/maglev_rigid.xml is the same flotor as one rigid body. -->
     <body name="flotor" pos="0 0 0">
       <joint name="x" class="trans" axis="1 0 0"/>
       <joint name="y" class="trans" axis="0 1 0"/>
@@ -106,27 +139,49 @@
       <joint name="rx" class="rot" axis="1 0 0"/>
       <joint name="ry" class="rot" axis="0 1 0"/>
       <joint name="rz" class="rot" axis="0 0 1"/>
-      <!-- Coils: 56 x 40 x 4 mm flat coils, one per face, face normal at 60 k deg. -->
-      <geom name="coil0" type="box" size="0.002 0.028 0.020" pos="0.057823 0.000000 -0.00643" euler="0 0 0.000000" mass="0.080" material="copper"/>
-      <geom name="coil1" type="box" size="0.002 0.028 0.020" pos="0.028912 0.050076 -0.00643" euler="0 0 1.047198" mass="0.080" material="copper"/>
-      <geom name="coil2" type="box" size="0.002 0.028 0.020" pos="-0.028911 0.050076 -0.00643" euler="0 0 2.094395" mass="0.080" material="copper"/>
-      <geom name="coil3" type="box" size="0.002 0.028 0.020" pos="-0.057823 0.000000 -0.00643" euler="0 0 3.141593" mass="0.080" material="copper"/>
-      <geom name="coil4" type="box" size="0.002 0.028 0.020" pos="-0.028912 -0.050076 -0.00643" euler="0 0 4.188790" mass="0.080" material="copper"/>
-      <geom name="coil5" type="box" size="0.002 0.028 0.020" pos="0.028912 -0.050076 -0.00643" euler="0 0 5.235988" mass="0.080" material="copper"/>
-      <geom name="top_frame" type="cylinder" size="0.060 0.0015" pos="0 0 0.01707" mass="0.100" material="frame"/>
-      <geom name="bottom_frame" type="cylinder" size="0.060 0.0025" pos="0 0 -0.02993" mass="0.1782059" material="frame"/>
-      <geom name="grip" type="sphere" size="0.015" pos="0 0 0.03357" mass="0.200" rgba="0.2 0.45 0.8 1"/>
-      <!-- Tool point / hand attachment: top of the ball grip. -->
-      <site name="handle" pos="0 0 0.04857" size="0.004" rgba="0.9 0.2 0.1 1"/>
-      <!-- Lorentz force sites: at each coil's centre, local z = the coil's force direction
-           (vertical for 0, 2, 4; along the face, counter-clockwise seen from above, for
-           1, 3, 5). -->
-      <site name="coil0" pos="0.057823 0.000000 -0.00643" zaxis="0 0 1" size="0.004" rgba="1 0.8 0 1"/>
-      <site name="coil1" pos="0.028912 0.050076 -0.00643" zaxis="-0.866025 0.500000 0" size="0.004" rgba="1 0.8 0 1"/>
-      <site name="coil2" pos="-0.028911 0.050076 -0.00643" zaxis="0 0 1" size="0.004" rgba="1 0.8 0 1"/>
-      <site name="coil3" pos="-0.057823 0.000000 -0.00643" zaxis="-0.000000 -1.000000 0" size="0.004" rgba="1 0.8 0 1"/>
-      <site name="coil4" pos="-0.028912 -0.050076 -0.00643" zaxis="0 0 1" size="0.004" rgba="1 0.8 0 1"/>
-      <site name="coil5" pos="0.028912 -0.050076 -0.00643" zaxis="0.866025 0.500000 0" size="0.004" rgba="1 0.8 0 1"/>
+      <!-- The sensed part: the carrier of the photodiode boards at the box's centre (the pose
+           the optical sensor solves is this body's). -->
+      <geom name="sensor_board" type="cylinder" size="0.030 0.003" pos="0 0 0" mass="0.100" material="frame"/>
+      <!-- The actuated part: the six coils on the box's faces, the top frame and the ball grip,
+           joined to the sensed part by the box's structural compliance (see "flex" above). -->
+      <body name="shell" pos="0 0 0">
+        <joint name="flex_x" class="flex" type="slide" axis="1 0 0" stiffness="1.663e+04" damping="2.316"/>
+        <joint name="flex_y" class="flex" type="slide" axis="0 1 0" stiffness="1.663e+04" damping="2.316"/>
+        <joint name="flex_z" class="flex" type="slide" axis="0 0 1" stiffness="1.551e+04" damping="2.236"/>
+        <joint name="flex_rx" class="flex" type="hinge" axis="1 0 0" stiffness="3.711" damping="0.0005477"/>
+        <joint name="flex_ry" class="flex" type="hinge" axis="0 1 0" stiffness="3.711" damping="0.0005477"/>
+        <joint name="flex_rz" class="flex" type="hinge" axis="0 0 1" stiffness="5.349" damping="0.0009207"/>
+        <!-- Coils: 56 x 40 x 4 mm flat coils, one per face, face normal at 60 k deg. -->
+        <geom name="coil0" type="box" size="0.002 0.028 0.020" pos="0.057823 0.000000 -0.00643" euler="0 0 0.000000" mass="0.071651" material="copper"/>
+        <geom name="coil1" type="box" size="0.002 0.028 0.020" pos="0.028912 0.050076 -0.00643" euler="0 0 1.047198" mass="0.071651" material="copper"/>
+        <geom name="coil2" type="box" size="0.002 0.028 0.020" pos="-0.028911 0.050076 -0.00643" euler="0 0 2.094395" mass="0.071651" material="copper"/>
+        <geom name="coil3" type="box" size="0.002 0.028 0.020" pos="-0.057823 0.000000 -0.00643" euler="0 0 3.141593" mass="0.071651" material="copper"/>
+        <geom name="coil4" type="box" size="0.002 0.028 0.020" pos="-0.028912 -0.050076 -0.00643" euler="0 0 4.188790" mass="0.071651" material="copper"/>
+        <geom name="coil5" type="box" size="0.002 0.028 0.020" pos="0.028912 -0.050076 -0.00643" euler="0 0 5.235988" mass="0.071651" material="copper"/>
+        <geom name="bottom_frame" type="cylinder" size="0.060 0.0025" pos="0 0 -0.02993" mass="0.159608" material="frame"/>
+        <geom name="top_frame" type="cylinder" size="0.060 0.0015" pos="0 0 0.01707" mass="0.089564" material="frame"/>
+        <geom name="grip" type="sphere" size="0.015" pos="0 0 0.03357" mass="0.179128" rgba="0.2 0.45 0.8 1"/>
+        <!-- Tool point / hand attachment: top of the ball grip. -->
+        <site name="handle" pos="0 0 0.04857" size="0.004" rgba="0.9 0.2 0.1 1"/>
+        <!-- Lorentz force sites: at each coil's centre, local z = the coil's force direction
+             (vertical for 0, 2, 4; along the face, counter-clockwise seen from above, for
+             1, 3, 5). -->
+        <site name="coil0" pos="0.057823 0.000000 -0.00643" zaxis="0 0 1" size="0.004" rgba="1 0.8 0 1"/>
+        <site name="coil1" pos="0.028912 0.050076 -0.00643" zaxis="-0.866025 0.500000 0" size="0.004" rgba="1 0.8 0 1"/>
+        <site name="coil2" pos="-0.028911 0.050076 -0.00643" zaxis="0 0 1" size="0.004" rgba="1 0.8 0 1"/>
+        <site name="coil3" pos="-0.057823 0.000000 -0.00643" zaxis="-0.000000 -1.000000 0" size="0.004" rgba="1 0.8 0 1"/>
+        <site name="coil4" pos="-0.028912 -0.050076 -0.00643" zaxis="0 0 1" size="0.004" rgba="1 0.8 0 1"/>
+        <site name="coil5" pos="0.028912 -0.050076 -0.00643" zaxis="0.866025 0.500000 0" size="0.004" rgba="1 0.8 0 1"/>
+      </body>
+      <!-- Ribbon cables from the stator (class "cable"): 30 and 50 Hz absorbers. -->
+      <body name="cable30" pos="0 0 0" gravcomp="1">
+        <joint name="cable30" class="cable" axis="0 0 1" stiffness="710.6" damping="0.2262"/>
+        <geom name="cable30" type="sphere" size="0.004" mass="0.02" rgba="0.3 0.3 0.3 1" contype="0" conaffinity="0"/>
+      </body>
+      <body name="cable50" pos="0 0 0" gravcomp="1">
+        <joint name="cable50" class="cable" axis="0 0 1" stiffness="1974" damping="0.377"/>
+        <geom name="cable50" type="sphere" size="0.004" mass="0.02" rgba="0.3 0.3 0.3 1" contype="0" conaffinity="0"/>
+      </body>
     </body>
   </worldbody>
 

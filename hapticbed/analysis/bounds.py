@@ -332,6 +332,31 @@ def boundary(model: linearize.Model, b_virtual: float, k_hint: float | None = No
                     tuple(float(v) for v in lin.q_eq), lin.depth_m, iterations)
 
 
+def stable_at(model: linearize.Model, k: float, b_virtual: float) -> bool:
+    """Whether the linearised loop at (K, B) has every pole that K moves inside |z| = 1."""
+    return _Poles(model.linearize(k, b_virtual), k).stable(k)
+
+
+def max_stable_damping(model: linearize.Model, k: float, b_start: float, top: float = 10.0,
+                       rel: float = 1e-4) -> float:
+    """B_max(K): the first B above b_start (stable) at which the loop at stiffness K loses
+    stability, scanning up in 5 % steps to `top` x b_start (inf if still stable), then
+    bisection of log B. A damping maximum exists when a lightly damped mode above the
+    loop's bandwidth sees the phase lag of sensing and structure: the B term's gain grows
+    with frequency and pushes that mode out (the non-collocated structural modes)."""
+    if not stable_at(model, k, b_start):
+        raise ValueError(f"damping {b_start:g}: the loop at K = {k:g} is not stable there")
+    lo, hi = b_start, b_start * 1.05
+    while stable_at(model, k, hi):
+        lo, hi = hi, hi * 1.05
+        if hi > top * b_start:
+            return math.inf
+    while hi / lo - 1.0 > rel:
+        mid = math.sqrt(lo * hi)
+        lo, hi = (mid, hi) if stable_at(model, k, mid) else (lo, mid)
+    return lo
+
+
 def table(scenario, dampings: list[float], families: list[dict] | None = None,
           axis: int | None = None) -> list[dict[str, object]]:
     """The exact boundary alone (no simulation): one row per family and B with K_max, the

@@ -270,6 +270,8 @@ class Model:
             if m.actuator_actadr[i] >= 0:
                 d.act[m.actuator_actadr[i]] = u[j]
         mujoco.mj_forward(m, d)
+        if hasattr(dev, "relax_structure"):  # flexible joints the encoders do not read
+            dev.relax_structure(m, d)
 
     def residual(self, ren, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Sensed-joint accelerations at rest at q under the controller's command."""

@@ -35,6 +35,7 @@ COILS = tuple(f"coil{i}" for i in range(6))
 Vec6 = tuple[float, float, float, float, float, float]
 TRAVEL_M = 0.005  # the flotor's travel in the stator gap, +-5 mm (maglev.xml)
 TRAVEL_RAD = 0.061087  # and +-3.5 deg
+_ONE_DOF = (int(mujoco.mjtJoint.mjJNT_SLIDE), int(mujoco.mjtJoint.mjJNT_HINGE))
 
 
 @devices.register
@@ -69,6 +70,11 @@ class MaglevParams(BlockParams):
     # "corners": the MJCF's 36 corner-clearance tendons (translation and rotation couple at
     # the corners, Berkelman Sec. 6); "joints": a +-5 mm / +-3.5 deg box of joint limits
     # (uncoupled). tests/papers/test_maglev.py measures the corner tendons' cost.
+    flotor: Literal["flexible", "rigid"] = Field(
+        "flexible",
+        description='`"flexible"`: models/maglev.xml, the coil shell on the structural compliance of '
+                    'the sensed frame and two ribbon cables (the modes that limit the gains); '
+                    '`"rigid"`: models/maglev_rigid.xml, one rigid flotor.')
     stator_gap: Literal["corners", "joints"] = Field(
         "corners",
         description='`"corners"`: the 36 corner-clearance tendons (translation and rotation couple, '
@@ -88,7 +94,6 @@ class MaglevParams(BlockParams):
 
 class Maglev(Device):
     name = "maglev"
-    model_file = "maglev.xml"
     n_task = 6
     sensed_joints = AXES
     motors = COILS
@@ -97,6 +102,10 @@ class Maglev(Device):
     task_axes = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0),
                  (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
     linear = False
+
+    @property
+    def model_file(self) -> str:
+        return "maglev_rigid.xml" if self.cfg.flotor == "rigid" else "maglev.xml"
 
     def customize(self, spec: mujoco.MjSpec) -> None:
         c = self.cfg
@@ -149,23 +158,57 @@ class Maglev(Device):
 
     def compile(self) -> tuple[mujoco.MjModel, mujoco.MjData]:
         m, d = super().compile()
-        self.moment0 = actuator_moment(m, self.motor_ids)  # (6 coils, 6 dof) at the centre
+        # (6 coils, 6 sensed dof) at the centre: the coils push the shell, the controller's
+        # wrench is on the sensed pose (the structure's own dof are not the controller's)
+        self.moment0 = actuator_moment(m, self.motor_ids)[:, self.dof_adr]
         gain = np.array([m.actuator_gainprm[i, 0] for i in self.motor_ids])
         self.current_to_wrench = (self.moment0 * gain[:, None]).T  # W: w = W i
         self.coil_gain_n_per_a = gain
         self._w_rows = self.current_to_wrench.tolist()
         # The estimator's plant: the flotor alone (Berkelman Sec. 5: "the plant model used only
         # the flotor inertia"), diagonal of the mass matrix at the centre without the hand.
-        flotor = m.body("flotor").id
-        self.axis_inertia = [float(m.body_mass[flotor])] * 3 + [float(v) for v in m.body_inertia[flotor]]
-        self.weight_n = float(m.body_mass[flotor] + (self.cfg.payload_kg or 0.0)) * float(-m.opt.gravity[2])
+        mass, inertia = flotor_inertia(m)
+        self.axis_inertia = [mass] * 3 + inertia
+        self.weight_n = float(mass + (self.cfg.payload_kg or 0.0)) * float(-m.opt.gravity[2])
         return m, d
 
     def set_initial_state(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
+        """The scenario's pose and velocity; the structure deflected as in hover (the coils
+        carrying the flotor's weight at its centre of mass), so that a run does not start
+        with the structure ringing."""
         for a, p, v in zip(AXES, self.cfg.initial_pose, self.cfg.initial_velocity):
             j = m.joint(a).id
             d.qpos[m.jnt_qposadr[j]] = p
             d.qvel[m.jnt_dofadr[j]] = v
+        if mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "shell") < 0:
+            return
+        mujoco.mj_forward(m, d)
+        shell = m.body("shell").id
+        mass, _ = flotor_inertia(m)
+        lift = np.array([0.0, 0.0, -mass * float(m.opt.gravity[2])])
+        mujoco.mj_applyFT(m, d, lift, np.zeros(3), d.xipos[shell], shell, d.qfrc_applied)
+        self.relax_structure(m, d)
+        d.qfrc_applied[:] = 0.0
+
+    def relax_structure(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
+        """Put the structure's own joints (flex_*, cables: every joint the sensor does not read)
+        at their static deflection under the forces in d, the sensed joints held: Newton on
+        the force that would hold them (mj_inverse at rest, less the actuators'), with their spring stiffness as the
+        Jacobian (linear springs; gravity and the coil forces barely depend on the deflection)."""
+        free = [int(m.jnt_dofadr[j]) for j in range(m.njnt) if m.jnt_dofadr[j] not in self.dof_adr
+                and m.jnt_stiffness[j] > 0 and int(m.jnt_type[j]) in _ONE_DOF]
+        if not free:
+            return
+        qadr = [int(m.jnt_qposadr[m.dof_jntid[i]]) for i in free]
+        k = np.array([m.jnt_stiffness[m.dof_jntid[i]] for i in free])
+        for _ in range(20):
+            d.qacc[:] = 0.0
+            mujoco.mj_inverse(m, d)
+            step = np.array([d.qfrc_inverse[i] - d.qfrc_actuator[i] - d.qfrc_applied[i] for i in free]) / k
+            d.qpos[qadr] -= step
+            mujoco.mj_forward(m, d)
+            if np.max(np.abs(step)) < 1e-13:
+                break
 
     # -- kinematics (hot path): the pose is the joint vector ------------------------------
     _I6 = [[1.0 if i == j else 0.0 for j in range(6)] for i in range(6)]
@@ -208,6 +251,28 @@ class Maglev(Device):
         rv = np.zeros(3)
         mujoco.mju_quat2Vel(rv, q, 1.0)
         return [float(v) for v in p] + [float(v) for v in rv]
+
+
+FLOTOR_BODIES = ("flotor", "shell")  # the levitated structure (not the cables, hand, payload)
+
+
+def flotor_inertia(m: mujoco.MjModel) -> tuple[float, list[float]]:
+    """Mass and principal moments (about x, y, z through the flotor's origin, the centre of
+    mass) of the flotor's own bodies taken as one rigid body at the centred pose: what the
+    rigid-body controller and estimator model (parallel-axis sum of each body's inertia)."""
+    d = mujoco.MjData(m)
+    mujoco.mj_kinematics(m, d)
+    mujoco.mj_comPos(m, d)
+    ids = [m.body(n).id for n in FLOTOR_BODIES if mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n) >= 0]
+    origin = d.xpos[m.body("flotor").id]
+    total, tensor = 0.0, np.zeros((3, 3))
+    for b in ids:
+        r = d.ximat[b].reshape(3, 3)
+        c = d.xipos[b] - origin
+        mb = float(m.body_mass[b])
+        tensor += r @ np.diag(m.body_inertia[b]) @ r.T + mb * (float(c @ c) * np.eye(3) - np.outer(c, c))
+        total += mb
+    return total, [float(v) for v in np.diag(tensor)]
 
 
 def actuator_moment(m: mujoco.MjModel, ids: Sequence[int], qpos: np.ndarray | None = None) -> np.ndarray:

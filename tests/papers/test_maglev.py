@@ -13,6 +13,7 @@ from helpers import ROOT
 
 from hapticbed import scenario
 from hapticbed.actuation.lorentz import LorentzParams, continuous_current
+from hapticbed.devices.maglev import flotor_inertia
 from hapticbed.estimation.model_based import KalmanForce, tune_process_noise, velocity_bandwidth_hz
 from hapticbed.loop import Loop
 from hapticbed.rendering.contact6 import LINE, PLANAR, POINT, contact_mode
@@ -52,7 +53,7 @@ def test_actuator_map_rank_and_capacities():
     assert lift - WEIGHT_N == pytest.approx(20.0, rel=0.01)  # 20 N payload beyond the weight
     assert twist == pytest.approx(1.7, rel=0.01)  # 1.7 N m about the vertical
     m = dev.model
-    assert m.body_mass[m.body("flotor").id] * 9.81 == pytest.approx(WEIGHT_N, rel=1e-3)
+    assert flotor_inertia(m)[0] * 9.81 == pytest.approx(WEIGHT_N, rel=1e-3)  # the levitated parts
     inertia = m.body_inertia[m.body("flotor").id]
     assert (inertia > 1e-4).all() and (inertia < 1e-2).all()  # a ~1 kg, ~130 mm box: 1e-3 kg m^2
     # MJCF angles default to degrees: the hinge range must be 3.5 deg in radians.
@@ -319,7 +320,8 @@ def test_frequency_response_sim_matches_analysis_and_shows_the_200_hz_limit():
     from hapticbed.analysis import freqresp
 
     s = scenario.load(SCN / "maglev_freqresp.toml").with_(**{
-        "environment.excitation.frequencies_hz": [5.0, 10.0, 20.0, 30.0, 40.0, 50.0, 80.0], "duration_s": 2.95})
+        "environment.excitation.frequencies_hz": [5.0, 10.0, 20.0, 30.0, 40.0, 50.0, 80.0], "duration_s": 2.95,
+        "device.flotor": "rigid"})  # the analytic response is the rigid flotor's (freqresp.analytic)
     r = freqresp.response(s)
     f, hs, ha = r["freqs_hz"], r["sim"], r["analytic"]
     low = f < 100

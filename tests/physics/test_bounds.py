@@ -21,7 +21,7 @@ from hapticbed.loop import Loop
 LINEAR_FIVEBAR = {"sensing.encoder_counts_per_rev": 0, "device.joint_coulomb_n_m": 0.0,
                   "device.passive_coulomb_n_m": 0.0, "device.motor_torque_limit_n_m": 1000.0}
 IDEAL_MAGLEV = {"device.sensor_resolution_m": 0.0, "device.sensor_resolution_rad": 0.0,
-                "device.sensor_noise_m": 0.0, "device.sensor_noise_rad": 0.0}
+                "device.sensor_noise_m": 0.0, "device.sensor_noise_rad": 0.0, "device.flotor": "rigid"}
 
 
 @pytest.mark.parametrize("b, overrides, plant", [

@@ -67,13 +67,33 @@ def axis_plant(device, axis: int) -> tuple[float, float, float, float]:
     return inertia, float(m.dof_damping[j]), float(m.jnt_stiffness[m.dof_jntid[j]]), tau
 
 
+def structural_plant(scenario, axis: int) -> ct.StateSpace:
+    """The servo-period plant of one axis from the linearised MuJoCo model (hapticbed.analysis.
+    linearize): the generalized force on the axis (coil currents W^-1 e_axis, held over the
+    period, amplifier lag included) to the sensed coordinate, every structural mode and cable
+    in it, about the scenario's equilibrium; the other axes open."""
+    from hapticbed.analysis import linearize
+
+    model = linearize.Model(scenario, axis)
+    env = scenario.environment
+    k, b = linearize.gains_of(env, axis)
+    q, u = model.equilibrium(model.renderer(k, b))
+    p = model.plant(q, u)
+    w = np.linalg.pinv(np.asarray(model.device.current_to_wrench))[:, axis]
+    return ct.ss(p.A, np.asarray(p.B) @ w[:, None], np.asarray(p.C)[axis:axis + 1], [[0.0]], p.dt)
+
+
 def analytic(period_s: float, inertia: float, damping: float, stiffness: float, amp_tau_s: float,
              kp: float, kd: float, kalman_gain, highpass_alpha: float, delay_ticks: int,
-             freqs_hz: np.ndarray, estimator_inertia: float | None = None, lookahead_s: float | None = None):
-    """Closed-loop H(e^{jwT}) from setpoint to position, and the closed-loop poles."""
+             freqs_hz: np.ndarray, estimator_inertia: float | None = None, lookahead_s: float | None = None,
+             plant: ct.StateSpace | None = None):
+    """Closed-loop H(e^{jwT}) from setpoint to position, and the closed-loop poles. The plant is
+    the rigid axis (inertia, damping, stiffness, amplifier lag), or the given discrete one
+    (`structural_plant`)."""
     t = period_s
-    den = np.polymul([amp_tau_s, 1.0], [inertia, damping, stiffness]) if amp_tau_s > 0 else [inertia, damping, stiffness]
-    plant = ct.c2d(ct.ss(ct.tf([1.0], den)), t, "zoh")
+    if plant is None:
+        den = np.polymul([amp_tau_s, 1.0], [inertia, damping, stiffness]) if amp_tau_s > 0 else [inertia, damping, stiffness]
+        plant = ct.c2d(ct.ss(ct.tf([1.0], den)), t, "zoh")
     k = np.asarray(kalman_gain, dtype=float).reshape(2, 1)
     fm = np.array([[1.0, t], [0.0, 1.0]])
     hm = np.array([[1.0, 0.0]])
@@ -126,9 +146,11 @@ def for_run(res, freqs_hz: np.ndarray):
     else:
         raise ValueError(f"freqresp: no analytic model of the {type(est).__name__} estimator")
     look = getattr(est, "lookahead_s", 0.0)
+    # a device with joints the sensor does not read (the flexible maglev flotor): its own plant
+    plant = structural_plant(s, ax) if dev.model.nv > len(dev.dof_adr) else None
     return analytic(t, plant_inertia, b, k, tau, ren.kp0[ax], ren.kd0[ax], gain, alpha,
                     s.servo.delay_ticks, freqs_hz, estimator_inertia=inertia_e,
-                    lookahead_s=look if look > 0 else None)
+                    lookahead_s=look if look > 0 else None, plant=plant)
 
 
 def response(scenario, sets: dict | None = None) -> dict:

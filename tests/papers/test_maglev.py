@@ -53,8 +53,10 @@ def test_actuator_map_rank_and_capacities():
     assert lift - WEIGHT_N == pytest.approx(20.0, rel=0.01)  # 20 N payload beyond the weight
     assert twist == pytest.approx(1.7, rel=0.01)  # 1.7 N m about the vertical
     m = dev.model
-    assert flotor_inertia(m)[0] * 9.81 == pytest.approx(WEIGHT_N, rel=1e-3)  # the levitated parts
-    inertia = m.body_inertia[m.body("flotor").id]
+    mass, inertia = flotor_inertia(m)  # the levitated parts as one body
+    assert mass * 9.81 == pytest.approx(WEIGHT_N, rel=1e-3)
+    assert dev.axis_inertia == [mass] * 3 + inertia
+    inertia = np.array(inertia)
     assert (inertia > 1e-4).all() and (inertia < 1e-2).all()  # a ~1 kg, ~130 mm box: 1e-3 kg m^2
     # MJCF angles default to degrees: the hinge range must be 3.5 deg in radians.
     assert m.jnt_range[m.joint("rz").id, 1] == pytest.approx(math.radians(3.5), rel=1e-4)

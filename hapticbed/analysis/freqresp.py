@@ -187,7 +187,7 @@ def bode_png(runs: list[tuple[str, dict]], path: Path, title: str) -> Path:
     a1.axhspan(-3, 3, color="0.9", zorder=0)
     a1.axvline(50, color="0.6", ls=":")
     a1.set_ylabel("|z / z_setpoint| (dB)")
-    a1.set_ylim(-30, 15)
+    a1.set_ylim(-30, 20)
     a1.legend(fontsize=7)
     a1.set_title(title, fontsize=9)
     a2.set_ylabel("phase (deg)")

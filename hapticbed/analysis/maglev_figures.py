@@ -103,21 +103,36 @@ def fig5(out: Path, duration_s: float | None = None) -> Path:
 
 
 def fig6(out: Path) -> Path:
-    res = Loop(scenario.load(SCENARIOS / "maglev_collision.toml")).run()
-    x = res.x_true
-    gx = x[:, 0] + GRIP_M * x[:, 4]
+    """Position and force of the collision, and its fast part (minus a 9-tick moving mean):
+    the flexible flotor's structural mode ringing after the impact, against the rigid flotor."""
+    s = scenario.load(SCENARIOS / "maglev_collision.toml")
+    runs = {"flexible flotor": Loop(s).run(), "rigid flotor": Loop(s.with_(**{"device.flotor": "rigid"})).run()}
+    h = s.environment.compliance_centre_m[2]
     plt = _plt()
-    fig, (a1, a2) = plt.subplots(2, 1, sharex=True, figsize=(7, 5))
-    a1.plot(res.t, gx * 1e3)
-    a1.axhline(res.scenario.environment.offset_m * 1e3, color="r", lw=0.8, ls="--", label="surface")
-    a1.set_ylabel("grip x (mm)")
+    fig, (a1, a2, a3) = plt.subplots(3, 1, sharex=True, figsize=(7, 7))
+    for (label, res), style in zip(runs.items(), ("-", ":")):
+        x = res.x_true[:, 0] + h * res.x_true[:, 4]  # the compliance centre's x
+        a1.plot(res.t, x * 1e3, style, label=label)
+        a2.plot(res.t, -res.f_cmd[:, 0], style, label=f"rendered wall force, {label}")
+        fast = res.x_true[:, 0] - np.convolve(res.x_true[:, 0], np.ones(9) / 9, mode="same")
+        a3.plot(res.t[5:-5], fast[5:-5] * 1e6, style, lw=0.8, label=label)
+    res = runs["flexible flotor"]
+    a1.axhline(s.environment.offset_m * 1e3, color="r", lw=0.8, ls="--", label="surface")
+    a1.set_ylabel("x (mm)")
     a1.legend(fontsize=7)
-    a2.plot(res.t, -res.f_cmd[:, 0], label="rendered wall force")
     a2.plot(res.t, res.hand_force[:, 0], lw=0.8, label="hand force")
     a2.set_ylabel("force (N)")
-    a2.set_xlabel("time (s)")
     a2.legend(fontsize=7)
-    a1.set_title("maglev_collision: 50 mm/s into a 23 N/mm wall (cf. Fig. 6)", fontsize=9)
+    sel = res.t > 0.1
+    fast = (res.x_true[:, 0] - np.convolve(res.x_true[:, 0], np.ones(9) / 9, mode="same"))[sel][5:-5]
+    spec = np.abs(np.fft.rfft(fast * np.hanning(fast.size), n=8192))
+    freq = np.fft.rfftfreq(8192, s.servo_period_s)
+    f_ring = freq[freq > 20][np.argmax(spec[freq > 20])]
+    a3.set_ylabel("fast part of x (um)")
+    a3.set_xlabel("time (s)")
+    a3.legend(fontsize=7)
+    a3.set_title(f"after the impact the structure rings at {f_ring:.1f} Hz", fontsize=8)
+    a1.set_title("maglev_collision: 50 mm/s into a 23 N/mm, 0.165 N s/mm wall (cf. Fig. 6)", fontsize=9)
     fig.tight_layout()
     p = out / "maglev_fig6_collision.png"
     fig.savefig(p, dpi=120)
@@ -126,12 +141,18 @@ def fig6(out: Path) -> Path:
 
 
 def fig3(out: Path) -> Path:
+    """The vertical response at the paper's gains: the flexible flotor (the cables' notches at
+    30 and 50 Hz, the structural modes' peaks: at its stability margin the loop cannot be flat),
+    the rigid flotor at 1 kHz, and the rigid flotor at the UBC wrist's 200 Hz."""
     from hapticbed.analysis import freqresp
 
     s = scenario.load(SCENARIOS / "maglev_freqresp.toml")
-    ubc = {"servo.rate_hz": 200.0, "estimator": {"type": "difference"},
+    rigid = {"device.flotor": "rigid"}
+    ubc = {**rigid, "servo.rate_hz": 200.0, "estimator": {"type": "difference"},
            "environment.excitation.frequencies_hz": [5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 40.0, 50.0, 60.0, 80.0]}
-    runs = [("1 kHz, kalman_force", freqresp.response(s)), ("200 Hz, backward difference", freqresp.response(s, ubc))]
+    runs = [("flexible flotor, 1 kHz", freqresp.response(s)),
+            ("rigid flotor, 1 kHz", freqresp.response(s, rigid)),
+            ("rigid flotor, 200 Hz, backward difference", freqresp.response(s, ubc))]
     return freqresp.bode_png(runs, out / "maglev_fig3_bode.png",
                              "maglev_freqresp: vertical axis at 23 N/mm, 0.165 N s/mm (cf. Fig. 3)")
 

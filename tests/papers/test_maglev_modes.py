@@ -74,3 +74,57 @@ def test_cable_notches_at_30_and_50_hz():
         assert abs(f_min - f_notch) < 1.0
         side = np.interp([f_min - 3.0, f_min + 3.0], f, ratio).mean()
         assert 20 * math.log10(ratio[sel].min() / side) < -0.5  # a dip below its flanks
+
+
+def _ring(res, t0: float, t1: float) -> tuple[float, float]:
+    """(frequency, RMS) of the fast part of the grip's x in [t0, t1): x minus its 9-tick moving
+    mean (removes the slow closed-loop and hand motion), peak of the zero-padded spectrum."""
+    t, x = res.t, res.x_true[:, 0]
+    sel = (t >= t0) & (t < t1)
+    fast = (x[sel] - np.convolve(x[sel], np.ones(9) / 9, mode="same"))[5:-5]
+    spec = np.abs(np.fft.rfft(fast * np.hanning(fast.size), n=8192))
+    freq = np.fft.rfftfreq(8192, t[1] - t[0])
+    band = freq > 20.0
+    return float(freq[band][np.argmax(spec[band])]), float(fast.std())
+
+
+def test_collision_rings_the_structural_mode():
+    from hapticbed.loop import Loop
+
+    s = scn.load(ROOT / "scenarios" / "maglev_collision.toml")
+    res = Loop(s.with_(**{"record.enabled": False})).run()
+    assert res.metrics["stable"]
+    # the linearised loop in contact (the wall moved behind the flotor: same gains, same hand)
+    model = linearize.Model(s.with_(**{"environment.offset_m": -0.0005}))
+    k, b = linearize.gains_of(s.environment)
+    pole = bounds._Poles(model.linearize(k, b), k).dominant(k)
+    f_mode = abs(np.angle(pole)) / (2 * math.pi * s.servo_period_s)
+    f_early, a_early = _ring(res, 0.1, 0.3)
+    f_late, a_late = _ring(res, 0.3, 0.5)
+    assert abs(f_early - f_mode) < 2.0 and abs(f_late - f_mode) < 2.0  # 2 Hz: the 0.2 s window
+    assert a_late < a_early  # it decays: |z| < 1
+    rigid = Loop(s.with_(**{"record.enabled": False, "device.flotor": "rigid"})).run()
+    assert _ring(rigid, 0.1, 0.3)[1] < 0.2 * a_early  # the rigid flotor does not ring
+
+
+def test_closed_loop_response_has_the_notches():
+    """Fig. 3's notches in maglev_freqresp's exact closed loop (freqresp.for_run on the
+    linearised plant, no simulation): a minimum within 1.5 Hz of 30 and of 50 Hz, more than
+    1 dB below the response 3 Hz either side. 1.5 Hz: next to the 30 Hz anti-resonance sits the
+    cable's closed-loop resonance (29.5 Hz), which skews the minimum upward."""
+    from types import SimpleNamespace
+
+    from hapticbed.analysis import freqresp
+    from hapticbed.loop import Loop
+
+    s = scn.load(ROOT / "scenarios" / "maglev_freqresp.toml")
+    lp = Loop(s)
+    run = SimpleNamespace(scenario=s, device=lp.device, renderer=lp.renderer)
+    f = np.arange(20.0, 60.0, 0.05)
+    db = 20 * np.log10(np.abs(freqresp.for_run(run, f)[0]))
+    for f_notch in (30.0, 50.0):
+        sel = np.abs(f - f_notch) < 4.0
+        i = np.argmin(db[sel])
+        f_min = f[sel][i]
+        assert abs(f_min - f_notch) < 1.5
+        assert db[sel][i] < np.interp([f_min - 3.0, f_min + 3.0], f, db).min() - 1.0

@@ -4,10 +4,14 @@ worker processes and on an external `dask scheduler` + `dask worker` cluster on 
 Each configuration starts from an empty trial store, so every trial is computed; the time is
 the wall clock from the executor being ready to the last trial stored, and so includes each
 trial's own start-up (validating the scenario, compiling the model, building the blocks) and
-Dask's scheduling; the executor's start-up (spawning the worker processes) is reported apart.
-The configurations take turns, `repeat` rounds, and the medians are reported (other jobs on
-the machine come and go: a configuration measured alone would be judged by them). Speed-up is
-the ratio of the median wall times against one local worker. `write_markdown` renders the table that
+Dask's scheduling. The executor's start-up is reported apart: spawning the worker processes
+and warming them (`sweep.Executor.warm`, which `run_many` does first anyway: each worker runs
+a one-tick trial, so that importing the library and what its blocks import lazily, about a
+second per fresh process, is not charged to the first trial of each worker). The end-to-end
+time (start-up plus wall) is reported too, with its own speed-up. The configurations take
+turns, `repeat` rounds, and the medians are reported (other jobs on the machine come and go:
+a configuration measured alone would be judged by them). Speed-up is the ratio of the median
+wall times against one local worker. `write_markdown` renders the table that
 docs/generated/sweep-scaling.md holds (`hapticbed bench --sweep-scaling FILE` regenerates it).
 """
 
@@ -49,6 +53,11 @@ class Timing:
     walls_s: list[float]
     startups_s: list[float]
     runs_s: list[float]  # sum over the trials of their Loop.run() time, in the workers
+    loads: list[float]  # the 1-minute load average just before each run
+
+    @property
+    def s_per_trial(self) -> float:
+        return statistics.median(self.runs_s) / self.trials
 
     @property
     def wall_s(self) -> float:
@@ -57,6 +66,10 @@ class Timing:
     @property
     def startup_s(self) -> float:
         return statistics.median(self.startups_s)
+
+    @property
+    def end_to_end_s(self) -> float:
+        return statistics.median(u + w for u, w in zip(self.startups_s, self.walls_s))
 
     @property
     def busy(self) -> float:
@@ -108,18 +121,26 @@ def _executor(kind: str, workers: int, addr: str | None) -> sweep.Executor:
     return sweep.Executor(scheduler=addr) if kind == "external" else sweep.Executor(workers=workers)
 
 
+def _scenario(what: str) -> scn.Scenario:
+    if what == "sweep":
+        return scn.load(resources.find_scenario(SWEEP_SCENARIO)).with_(duration_s=SWEEP_DURATION_S)
+    return scn.load(resources.find_scenario(ZWIDTH_SCENARIO))
+
+
 def _run(what: str, ex: sweep.Executor, store: sweep.Store) -> int:
     """Run the sweep or the Z-width map on `ex`; the trials are in `store`."""
+    s = _scenario(what)
     if what == "sweep":
-        s = scn.load(resources.find_scenario(SWEEP_SCENARIO)).with_(duration_s=SWEEP_DURATION_S)
-        overrides = sweep.grid([sweep.parse_param(SWEEP_PARAM)])
-        sweep.run_many(s.to_dict(), overrides, store, ex)
+        sweep.run_many(s.to_dict(), sweep.grid([sweep.parse_param(SWEEP_PARAM)]), store, ex)
     else:
         from hapticbed.analysis import zwidth
 
-        s = scn.load(resources.find_scenario(ZWIDTH_SCENARIO))
         zwidth.boundary_map(s, list(ZWIDTH_DAMPINGS), [{}], store, ex, None, ZWIDTH_MAX_TRIALS)
     return len(store.rows)
+
+
+def _load() -> float:
+    return os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
 
 
 def _run_time(store: sweep.Store) -> float:
@@ -128,28 +149,36 @@ def _run_time(store: sweep.Store) -> float:
 
 def measure(repeat: int = 3, progress: Callable[[str], None] | None = None) -> list[Timing]:
     """Every (kind, configuration), each on an empty store, `repeat` rounds taking turns."""
+    from hapticbed.analysis import bounds
+
+    # the Z-width map's exact bounds are computed in this process: import python-control here,
+    # untimed, so that the first configuration does not pay for the others
+    bounds.bounds_over(_scenario("zwidth"), list(ZWIDTH_DAMPINGS), None)
     out: dict[tuple[str, str, int], Timing] = {}
     for r in range(repeat):
         for kind, workers in CONFIGS:
             for what in ("sweep", "zwidth"):
                 if progress is not None:
                     progress(f"round {r + 1}/{repeat}: {what} on {kind} x {workers}")
+                load = _load()
                 with tempfile.TemporaryDirectory() as tmp:
                     store = sweep.Store(Path(tmp) / "trials.jsonl")
                     t0 = time.perf_counter()
                     with (external_cluster(workers) if kind == "external" else _nothing()) as addr:
                         with _executor(kind, workers, addr) as ex:
+                            ex.warm(_scenario(what).to_dict())  # as run_many would, first
                             t1 = time.perf_counter()
                             n = _run(what, ex, store)
                             t2 = time.perf_counter()
                     busy = _run_time(store)
                     store.close()
-                t = out.setdefault((what, kind, workers), Timing(what, kind, workers, n, [], [], []))
+                t = out.setdefault((what, kind, workers), Timing(what, kind, workers, n, [], [], [], []))
                 if t.trials != n:
                     raise RuntimeError(f"{what}: {n} trials on {kind} x {workers}, {t.trials} before")
                 t.walls_s.append(t2 - t1)
                 t.startups_s.append(t1 - t0)
                 t.runs_s.append(busy)
+                t.loads.append(load)
     return list(out.values())
 
 
@@ -160,13 +189,17 @@ def _nothing() -> Iterator[None]:
 
 def write_markdown(timings: list[Timing], path: Path, command: str) -> Path:
     """The table of `timings` with the command that made it and the machine it ran on."""
-    base = {t.kind: t.wall_s for t in timings if t.executor == "local" and t.workers == 1}
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    one = [t for t in timings if t.executor == "local" and t.workers == 1]
+    base = {t.kind: t.wall_s for t in one}
+    base_e2e = {t.kind: t.end_to_end_s for t in one}
+    per_trial = {t.kind: t.s_per_trial for t in one}
+    loads = [x for t in timings for x in t.loads]
     lines = [
         "# Sweep scaling (generated)",
         "",
-        f"Generated by `{command}`; do not edit. {os.cpu_count()} CPUs, load average "
-        f"{load:.1f} when it finished (other jobs shared the machine).",
+        f"Generated by `{command}`; do not edit. {os.cpu_count()} CPUs; the 1-minute load "
+        f"average was {min(loads):.1f}-{max(loads):.1f} before the runs and {_load():.1f} when "
+        "it finished (other jobs shared the machine).",
         "",
         f"- sweep: `{SWEEP_SCENARIO}` with `--param {SWEEP_PARAM}`, {SWEEP_DURATION_S:g} s each",
         f"- zwidth: `{ZWIDTH_SCENARIO}` at dampings {', '.join(f'{b:g}' for b in ZWIDTH_DAMPINGS)} "
@@ -174,22 +207,34 @@ def write_markdown(timings: list[Timing], path: Path, command: str) -> Path:
         "",
         "Wall time from the executor being ready to the last trial stored: each trial's own "
         "start-up (scenario validation, model compilation, blocks) included; the executor's "
-        f"start-up (worker processes) apart. Median of {len(timings[0].walls_s)} rounds in "
+        "start-up apart (worker processes spawned, then warmed: each ran a one-tick trial, so "
+        "that its imports, about a second per fresh process, do not land in its first trial). "
+        "`end-to-end s`: start-up plus wall, what a user waits for this many trials, and its "
+        f"speed-up. Median of {len(timings[0].walls_s)} rounds in "
         "which the configurations took turns (range over the rounds). `busy`: the share of "
         "workers x wall time the workers spent inside `Loop.run()` of a trial (the rest: each "
         "trial's own start-up, Dask, idle workers). `s per trial`: the mean run time of one "
         "trial in a worker; when other jobs load the machine it grows with the number of "
-        "workers, and the speed-up is the machine's share, not the sweep's.",
+        "workers, and the speed-up is the machine's share, not the sweep's: `trial slow-down` "
+        "is that growth (s per trial over one local worker's), and `speed-up at equal trial "
+        "speed` = speed-up x trial slow-down, what the distribution of the trials gives "
+        "had every trial run as fast as on one worker (Dask, idle workers and the serial "
+        "parts remain in it; the slow-down of trials running side by side does not).",
         "",
-        "| run | executor | workers | trials | wall s | range s | trials/s | speed-up | busy | s per trial | executor start-up s |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| run | executor | workers | trials | wall s | range s | trials/s | speed-up | busy | "
+        "s per trial | executor start-up s | end-to-end s | end-to-end speed-up | "
+        "trial slow-down | speed-up at equal trial speed |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for t in timings:
         up = base[t.kind] / t.wall_s if t.kind in base and t.wall_s > 0 else float("nan")
+        e2e = t.end_to_end_s
+        up_e2e = base_e2e[t.kind] / e2e if t.kind in base_e2e and e2e > 0 else float("nan")
+        slow = t.s_per_trial / per_trial[t.kind] if per_trial.get(t.kind) else float("nan")
         lines.append(f"| {t.kind} | {t.executor} | {t.workers} | {t.trials} | {t.wall_s:.2f} | "
                      f"{min(t.walls_s):.2f}-{max(t.walls_s):.2f} | {t.trials_per_s:.2f} | "
-                     f"{up:.2f} | {t.busy:.2f} | {statistics.median(t.runs_s) / t.trials:.3f} | "
-                     f"{t.startup_s:.2f} |")
+                     f"{up:.2f} | {t.busy:.2f} | {t.s_per_trial:.3f} | "
+                     f"{t.startup_s:.2f} | {e2e:.2f} | {up_e2e:.2f} | {slow:.2f} | {up * slow:.2f} |")
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
     return path

@@ -179,6 +179,21 @@ class Executor:
             self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                         host="127.0.0.1", dashboard_address=None)
             self.client = Client(self.cluster)
+        self.warmed: set[str] = set()
+
+    def warm(self, base: dict[str, Any]) -> None:
+        """Have every worker run a one-tick trial of `base` once (the first call for it): a
+        fresh worker process imports the library on its first task and, on its first run,
+        what the blocks import lazily (scipy.signal for a Butterworth design, filterpy for a
+        Kalman filter): about a second, which would otherwise land inside the first trial of
+        every worker. In-process (workers=0) there is nothing to warm."""
+        if self.client is None:
+            return
+        s = trial_scenario(base, {})
+        key = trial_key(s)
+        if key not in self.warmed:
+            self.client.run(run_trial, base, {"duration_s": s.servo_period_s})
+            self.warmed.add(key)
 
     def map(self, base: dict[str, Any], overrides: Sequence[dict[str, Any]],
             on_result: Callable[[int, dict[str, Any]], None], stop=None) -> None:
@@ -197,6 +212,7 @@ class Executor:
             return
         from dask.distributed import wait
 
+        self.warm(base)
         # the base scenario is a few kB of JSON: sent with each task (a scattered copy would be
         # released and re-scattered under the same key between bisection rounds)
         futures = {self.client.submit(run_trial, base, ov, pure=False): i

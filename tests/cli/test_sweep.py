@@ -98,3 +98,24 @@ def test_sweep_on_a_dask_localcluster_matches_in_process(tmp_path):
     assert "6/6" in r.output and "ETA" in r.output  # the progress bar
     pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "d" / "results.csv"),
                                   pd.read_csv(tmp_path / "p" / "results.csv"))
+
+
+def _loaded(module: str) -> bool:
+    return module in sys.modules
+
+
+def test_warm_runs_a_one_tick_trial_on_every_worker():
+    """A fresh worker imports what the blocks import lazily (scipy.signal: the filtered
+    difference's Butterworth design) when warmed, not in the first trial it is given."""
+    distributed = pytest.importorskip("distributed")
+    base = scn.load(ROOT / "scenarios" / "koul_zwidth.toml").to_dict()
+    assert base["estimator"]["type"] == "filtered_difference"
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                  dashboard_address=None) as cluster:
+        with sweep.Executor(scheduler=cluster.scheduler_address) as ex:
+            assert not any(ex.client.run(_loaded, "scipy.signal").values())
+            ex.warm(base)
+            ex.warm(base)  # once per base scenario
+            loaded = ex.client.run(_loaded, "scipy.signal")
+            assert len(loaded) == 2 and all(loaded.values())
+            assert len(ex.warmed) == 1

@@ -43,5 +43,17 @@ def test_speed_ups_are_the_wall_time_ratios(kind):
     one = next(float(r["wall s"]) for r in rows if (r["executor"], r["workers"]) == ("local", "1"))
     for r in rows:
         assert float(r["speed-up"]) == pytest.approx(one / float(r["wall s"]), abs=0.01)
-        assert float(r["trials/s"]) == pytest.approx(int(r["trials"]) / float(r["wall s"]), abs=0.011)
+        wall = float(r["wall s"])  # printed to 0.01 s: trials/s is known to trials/wall^2 x 0.005
+        assert float(r["trials/s"]) == pytest.approx(int(r["trials"]) / wall,
+                                                     abs=int(r["trials"]) / wall**2 * 0.005 + 0.006)
         assert re.fullmatch(r"\d+\.\d\d", r["executor start-up s"])
+    e2e = next(float(r["end-to-end s"]) for r in rows if (r["executor"], r["workers"]) == ("local", "1"))
+    for r in rows:  # end to end: the executor's start-up (spawn and warm-up) included
+        assert float(r["end-to-end speed-up"]) == pytest.approx(e2e / float(r["end-to-end s"]), abs=0.01)
+        assert float(r["end-to-end s"]) >= float(r["wall s"])
+    per_trial = next(float(r["s per trial"]) for r in rows if (r["executor"], r["workers"]) == ("local", "1"))
+    for r in rows:  # the trials' own slow-down side by side, and the speed-up without it
+        slow = float(r["s per trial"]) / per_trial
+        assert float(r["trial slow-down"]) == pytest.approx(slow, abs=0.03)
+        assert float(r["speed-up at equal trial speed"]) == pytest.approx(
+            float(r["speed-up"]) * float(r["trial slow-down"]), abs=0.03)

@@ -62,17 +62,20 @@ class GearLoss:
         self.adr = list(dev.dof_adr)
         self.base = [float(self.fl[a]) for a in self.adr]
         self.gear = list(dev.motor_gear)
+        self.joints = list(zip(self.adr, self.base, self.gear))  # (dof, c_j, g_j), once
 
     def apply(self, u: Sequence[float]) -> None:
         if not self.active:
             return
-        loss, owner, fl = self.loss, self.owner, self.fl
-        for j, (a, c, g, x) in enumerate(zip(self.adr, self.base, self.gear, u)):
-            f = c + loss * abs(g * x)
-            if owner is None:
-                fl[a] = f
-            else:
-                owner.set_base(j, f)
+        loss = self.loss
+        if self.owner is None:
+            fl = self.fl
+            for (a, c, g), x in zip(self.joints, u):
+                fl[a] = c + loss * abs(g * x)
+        else:
+            set_base = self.owner.set_base
+            for j, ((_, c, g), x) in enumerate(zip(self.joints, u)):
+                set_base(j, c + loss * abs(g * x))
 
 
 class MotorOnly(Allocator):

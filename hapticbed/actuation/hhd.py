@@ -111,9 +111,12 @@ class HybridAllocator(Allocator):
             return out
         tk = self.tick
         qd, ft = tk.qd, tk.ft
-        cols = list(zip(*tk.jacobian))  # column j of J: J^T x is sum(col_j * x)
-        vth, tth = self.rest_speed, self.rest_torque
-        tau_b = [sum(map(mul, col, req)) for col in cols] if req is not None else None
+        cols = None  # the columns of J (J^T x is sum(col_j * x)), when needed: a brake request
+        vth, tth = self.rest_speed, self.rest_torque  # or a joint at rest
+        tau_b = None
+        if req is not None:
+            cols = list(zip(*tk.jacobian))
+            tau_b = [sum(map(mul, col, req)) for col in cols]
         out = []
         dropped = desired = 0.0
         for j in range(self.n):
@@ -123,6 +126,8 @@ class HybridAllocator(Allocator):
             elif w < -vth:
                 s = -1.0
             else:  # at rest: the torque the operator applies on the joint sets the direction
+                if cols is None:
+                    cols = list(zip(*tk.jacobian))
                 th = sum(map(mul, cols[j], ft))
                 s = 1.0 if th > tth else (-1.0 if th < -tth else 0.0)
             tm = tau[j]

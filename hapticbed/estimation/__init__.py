@@ -220,19 +220,33 @@ class Kalman(Estimator):
         p = initial_covariance(self.r, self.variance, self.t)
         self.state = [[float(y), 0.0] for y in y0]
         self.cov = [float(p[0, 0]), float(p[0, 1]), float(p[1, 1])]
+        self.steady: tuple[float, float] | None = None  # K once P is at its fixed point
 
-    def update(self, y: Sequence[float]) -> list[float]:
+    def gain(self) -> tuple[float, float]:
+        """This tick's K = (k0, k1), P propagated: predict P = F P F' + Q; gain
+        K = P H' / (H P H' + R); Joseph form P = (I-KH) P (I-KH)' + K R K' (filterpy's
+        KalmanFilter.update). The recursion does not depend on the data and reaches its
+        floating-point fixed point (the steady-state Riccati solution) within a few hundred
+        ticks: from then on P and K are the same numbers every tick, and are kept."""
+        if self.steady is not None:
+            return self.steady
         t, r = self.t, self.r
         q00, q01, q11 = self.q
         p00, p01, p11 = self.cov
-        # predict P = F P F' + Q; gain K = P H' / (H P H' + R); Joseph form
-        # P = (I-KH) P (I-KH)' + K R K' (filterpy's KalmanFilter.update)
         p00, p01, p11 = p00 + t * p01 + t * (p01 + t * p11) + q00, p01 + t * p11 + q01, p11 + q11
         s_ = p00 + r
         k0, k1 = p00 / s_, p01 / s_
         a = 1.0 - k0
-        self.cov = [a * a * p00 + k0 * r * k0, a * (p01 - k1 * p00) + k0 * r * k1,
-                    (p11 - k1 * p01) - k1 * (p01 - k1 * p00) + k1 * r * k1]
+        cov = [a * a * p00 + k0 * r * k0, a * (p01 - k1 * p00) + k0 * r * k1,
+               (p11 - k1 * p01) - k1 * (p01 - k1 * p00) + k1 * r * k1]
+        if cov == self.cov:  # a fixed point: the same P and K from now on
+            self.steady = (k0, k1)
+        self.cov = cov
+        return k0, k1
+
+    def update(self, y: Sequence[float]) -> list[float]:
+        t = self.t
+        k0, k1 = self.gain()
         out = []
         for z, s in zip(y, self.state):
             x0, x1 = s

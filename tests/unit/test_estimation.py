@@ -151,3 +151,23 @@ def test_filter_states_never_go_subnormal():
         states = est.z if hasattr(est, "z") else [[s[1]] for s in est.state]
         assert all(x == 0.0 or abs(x) >= tiny for row in states for x in row)
         assert all(abs(x) < 1e-12 for x in v)  # at rest (exactly 0 for the IIR filters)
+
+
+class _NeverSteady(Kalman):
+    """The covariance recursion run on every tick, as if it never reached a fixed point."""
+
+    def gain(self) -> tuple[float, float]:
+        self.steady = None
+        return super().gain()
+
+
+@pytest.mark.parametrize("q, r", [(1e3, 1e-10 / 12), (25.0, 1e-8), (1e6, 1e-12)])
+def test_kalman_keeps_its_gain_at_the_riccati_fixed_point_bit_for_bit(q, r):
+    """Once P stops changing (the steady-state Riccati solution, in floating point) the filter
+    keeps K: its estimates are identical, to the last bit, to recomputing P every tick."""
+    rng = np.random.default_rng(3)
+    y = np.cumsum(rng.normal(scale=1e-5, size=(3000, 2)), axis=0)
+    lean, full = Kalman(T, q, r), _NeverSteady(T, q, r)
+    assert run(lean, y).tolist() == run(full, y).tolist()
+    assert lean.steady is not None  # it reached the fixed point within 3 s, and kept K
+    assert lean.cov == full.cov

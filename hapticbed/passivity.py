@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from collections.abc import Sequence
+from operator import mul
 from typing import Literal
 
 import mujoco
@@ -156,22 +157,22 @@ class PoPc(Renderer):
         w, dcy, dt = self.mean_w, self.decay, self.dt
         fa = list(self.f_act)
         for u in (*self.pending, f):
-            e -= dt * sum((ui + (fi - ui) * w) * vi for ui, fi, vi in zip(u, fa, v))
+            e -= dt * sum([(ui + (fi - ui) * w) * vi for ui, fi, vi in zip(u, fa, v)])
             fa = [ui + (fi - ui) * dcy for ui, fi in zip(u, fa)]
         return e, 1.0 - w
 
     def force(self, t: float, x: Sequence[float], v: Sequence[float]) -> list[float]:
         f = self.inner.force(t, x, v)
         if self.sat < math.inf:  # the environment's force clipped to what the device gives,
-            mag = math.sqrt(sum(a * a for a in f))  # so that the PC's correction is not lost
+            mag = math.sqrt(sum(map(mul, f, f)))  # so that the PC's correction is not lost
             if mag > self.sat:  # in the motors' saturation
                 f = [a * self.sat / mag for a in f]
         dt = self.dt
-        v2 = sum(vi * vi for vi in v)
+        v2 = sum(map(mul, v, v))
         if self.held:
             e = self._observe_held(x)
         else:
-            e = self.energy + (-sum(fi * vi for fi, vi in zip(f, v)) + self.prev_diss) * dt
+            e = self.energy + (-sum(map(mul, f, v)) + self.prev_diss) * dt
         self.energy = e
         if e < self.energy_min:
             self.energy_min = e

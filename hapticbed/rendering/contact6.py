@@ -166,7 +166,7 @@ class Polyhedral(Impedance):
         if mode == FREE:
             return
         pts = [self.verts[i] for i in inside]
-        cp = [sum(p[k] for p in pts) / len(pts) for k in range(3)]  # compliance centre
+        cp = [sum([p[k] for p in pts]) / len(pts) for k in range(3)]  # compliance centre
         zc = x[2] + cp[2] + th[0] * cp[1] - th[1] * cp[0]
         vzc = v[2] + om[0] * cp[1] - om[1] * cp[0]
         fz = c.contact_stiffness * (c.surface_z_m - zc) - c.contact_damping * vzc

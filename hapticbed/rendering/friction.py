@@ -93,8 +93,8 @@ class FrictionSurface(HalfSpace, Renderer):
         vn = sum(map(mul, v, n))
         ft = [a - fhn * c for a, c in zip(fh, n)]
         vt = [a - vn * c for a, c in zip(v, n)]
-        sft = math.sqrt(sum(a * a for a in ft))
-        svt = math.sqrt(sum(a * a for a in vt))
+        sft = math.sqrt(sum(map(mul, ft, ft)))
+        svt = math.sqrt(sum(map(mul, vt, vt)))
         if svt < self.vstick and sft <= self.mus * load:
             f = [-a for a in ft]
         else:
@@ -107,7 +107,7 @@ class FrictionSurface(HalfSpace, Renderer):
                 f = list(self.zero)
         if self.active:
             # never more than the hand's tangential force, never along the motion
-            mag = math.sqrt(sum(a * a for a in f))
+            mag = math.sqrt(sum(map(mul, f, f)))
             if mag > sft:
                 f = [a * sft / mag for a in f] if mag > 0 else f
             if sum(map(mul, f, vt)) > 0.0:

@@ -22,6 +22,12 @@ after the blocks: the tick's own bookkeeping, buffers, ctrl writes and the strea
 The per-chunk flush (metrics accumulated, and with a recorder the chunk sent to Rerun) is
 reported apart in us per chunk: of a plain run, and of the instrumented run, which streams to a
 temporary .rrd as `hapticbed run` does. With `record`, the timed loop runs record too.
+
+Ceiling: a third replay, alternating with the other two, adds to the bare replay what every
+tick of the loop must do whatever its blocks compute (`_floor`: one Python call, the ground-
+truth rows, qpos as a list, the ctrl and one control row written from lists). bare / that is
+the ratio a loop with blocks that cost nothing (and no flush) would reach: on a device whose
+physics costs a few microseconds per tick it is the bound on any Python controller's ratio.
 """
 
 from __future__ import annotations
@@ -97,6 +103,7 @@ class Case:
     flush_us_per_chunk: float | None = None  # metrics only (a plain run)
     flush_recorded_us_per_chunk: float | None = None  # metrics and the Rerun send
     recorded: bool = False  # the timed loop runs streamed to a .rrd
+    ceiling: float | None = None  # bare / (bare + the loop's per-tick contract): see _floor
 
     def as_dict(self) -> dict[str, object]:
         return {"scenario": self.scenario, "ticks": self.ticks, "substeps": self.substeps,
@@ -106,7 +113,7 @@ class Case:
                 "replay_exact": self.replay_exact, "costs_us_per_tick": self.costs_us,
                 "flush_us_per_chunk": self.flush_us_per_chunk,
                 "flush_recorded_us_per_chunk": self.flush_recorded_us_per_chunk,
-                "recorded": self.recorded}
+                "recorded": self.recorded, "ceiling": self.ceiling}
 
 
 def _capped(s: scenario.Scenario, max_duration_s: float | None) -> scenario.Scenario:
@@ -157,6 +164,48 @@ def _bare(lp, start: mujoco.MjData, fl0: np.ndarray, ctrl: np.ndarray,
             step(m, d, sub)
     cpu = time.process_time() - t0
     m.dof_frictionloss[:] = saved  # the loop starts from the model as built
+    return cpu, d.qpos.copy()
+
+
+def _floor(lp, start: mujoco.MjData, fl0: np.ndarray, ctrl: np.ndarray,
+           fl: np.ndarray | None) -> tuple[float, np.ndarray]:
+    """CPU seconds (and the final qpos) of the bare replay plus what every tick of the loop does whatever its
+    blocks compute: one Python call per tick that writes the ground-truth rows (qpos, qvel,
+    actuator_force), reads qpos as a list, writes the ctrl from a list and one control row of
+    the scenario's width from a list. bare / this is the ratio the loop would reach with blocks
+    that cost nothing and no flush: the ceiling of the loop's own per-tick contract."""
+    from hapticbed.loop import columns
+
+    m = lp.model
+    d = mujoco.MjData(m)
+    mujoco.mj_copyData(d, m, start)
+    saved = m.dof_frictionloss.copy()
+    m.dof_frictionloss[:] = fl0
+    chunk = columns.Chunk(lp.columns, lp.chunk_ticks)
+    tq, tv, ta = (chunk.truth[f] for f in columns.TRUTH)
+    control, row = chunk.control, [0.0] * chunk.control.shape[1]
+    dq, dv, daf, c, frictionloss = d.qpos, d.qvel, d.actuator_force, d.ctrl, m.dof_frictionloss
+    step, sub, n, nchunk = mujoco.mj_step, lp.substeps, ctrl.shape[1], lp.chunk_ticks
+    rows = ctrl.tolist()
+    fls = fl if fl is not None else [None] * len(rows)
+
+    def tick(i: int, u: list[float], f) -> list[float]:
+        tq[i] = dq
+        tv[i] = dv
+        ta[i] = daf
+        q = dq.tolist()
+        c[0:n] = u
+        control[i] = row
+        if f is not None:
+            frictionloss[:] = f
+        step(m, d, sub)
+        return q
+
+    t0 = time.process_time()
+    for k, (u, f) in enumerate(zip(rows, fls)):
+        tick(k % nchunk, u, f)
+    cpu = time.process_time() - t0
+    m.dof_frictionloss[:] = saved
     return cpu, d.qpos.copy()
 
 
@@ -252,18 +301,22 @@ def measure(s: scenario.Scenario, repeat: int = 5, costs: bool = True, record: b
 
     start, fl0, ctrl, fl, q_end = _reference(s)
     ticks = len(ctrl)
-    bare_cpu, loop_cpu, exact = [], [], True
+    bare_cpu, loop_cpu, floor_cpu, exact = [], [], [], True
     for _ in range(repeat):
         lp = Loop(s)
         cpu, q = _bare(lp, start, fl0, ctrl, fl)
         bare_cpu.append(cpu)
         exact = exact and bool(np.array_equal(q, q_end))
+        cpu, q = _floor(lp, start, fl0, ctrl, fl)
+        floor_cpu.append(cpu)
+        exact = exact and bool(np.array_equal(q, q_end))  # the same physics, once more
         lp = Loop(s)
         t0 = time.process_time()
         _run_loop(lp, record)
         loop_cpu.append(time.process_time() - t0)
     plain_flush = None if record else _flush_us(lp)
     ratios = [b / lo for b, lo in zip(bare_cpu, loop_cpu)]
+    ceiling = statistics.median(b / f for b, f in zip(bare_cpu, floor_cpu))
     med = statistics.median
     bare_tps, loop_tps = ticks / med(bare_cpu), ticks / med(loop_cpu)
     costs_us: dict[str, float] = {}
@@ -274,7 +327,7 @@ def measure(s: scenario.Scenario, repeat: int = 5, costs: bool = True, record: b
         costs_us["loop"] = overhead - sum(costs_us.values())
         costs_us = {c: costs_us[c] for c in COST_COLUMNS if c in costs_us}
     return Case(s.name, ticks, s.substeps, repeat, bare_tps, loop_tps, med(ratios),
-                (min(ratios), max(ratios)), exact, costs_us, plain_flush, flush, record)
+                (min(ratios), max(ratios)), exact, costs_us, plain_flush, flush, record, ceiling)
 
 
 def cases(names_or_paths: list[str] | None = None, all_shipped: bool = False) -> list[scenario.Scenario]:
@@ -320,6 +373,7 @@ def report(results: list[Case]) -> str:
     """A table: one row per scenario, per-block costs in us per tick."""
     cols = [c for c in COST_COLUMNS if any(c in r.costs_us for r in results)]
     head = (f"{'scenario':<30} {'ticks':>6} {'bare/s':>8} {'loop/s':>8} {'ratio':>6} {'range':>11} "
+            f"{'ceiling':>7} "
             + " ".join(f"{c[:10]:>10}" for c in cols))
     lines = [head, "-" * len(head)]
     for r in results:
@@ -327,11 +381,14 @@ def report(results: list[Case]) -> str:
         flag = "" if r.replay_exact else "  (replay not exact)"
         lines.append(f"{r.scenario:<30} {r.ticks:6d} {r.bare_ticks_per_s:8.0f} "
                      f"{r.loop_ticks_per_s:8.0f} {r.ratio:6.3f} "
-                     f"{r.ratio_range[0]:5.3f}-{r.ratio_range[1]:5.3f} {cells}{flag}")
+                     f"{r.ratio_range[0]:5.3f}-{r.ratio_range[1]:5.3f} "
+                     f"{r.ceiling if r.ceiling is not None else float('nan'):7.3f} {cells}{flag}")
     sm = summary(results)
     tail = [f"median of {results[0].repeat} alternating repeats each; CPU time; "
             f"{'recorded runs; ' if results[0].recorded else ''}"
-            f"costs in us per tick; {machine()}" if results else "no scenarios"]
+            f"costs in us per tick; {machine()}" if results else "no scenarios",
+            "ceiling: bare / (bare + the loop's own per-tick writes: truth rows, ctrl, control "
+            "row), the ratio with blocks that cost nothing"]
     if "worst" in sm:
         tail.append(f"shipped scenarios: worst ratio {sm['worst']:.3f}, median {sm['median']:.3f}")
     for what, key in (("metrics", "flush_us_per_chunk"),

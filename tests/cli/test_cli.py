@@ -221,7 +221,8 @@ def test_bench_prints_a_ratio_per_scenario():
 
 def test_bench_json_replays_the_runs_trajectory():
     """--json: one object per scenario; the bare run replays the loop's own ctrl and ends in
-    the loop's final state bit for bit (same physics work), and ratio = loop / bare rate."""
+    the loop's final state bit for bit (same physics work), as does the ceiling's replay with the
+    loop's per-tick writes, and ratio = loop / bare rate."""
     result = RUNNER.invoke(main, ["bench", "--json", "--duration", "0.1", "--repeat", "1",
                                   "--scenarios", "kwon/pocp_strong"])
     assert result.exit_code == 0, result.output
@@ -230,7 +231,8 @@ def test_bench_json_replays_the_runs_trajectory():
     for r in rows:
         assert r["ticks"] == 100 and r["bare_ticks_per_s"] > 0 and r["loop_ticks_per_s"] > 0
         assert r["ratio"] == pytest.approx(r["loop_ticks_per_s"] / r["bare_ticks_per_s"], rel=1e-9)
-        assert r["replay_exact"], r["scenario"]
+        assert r["replay_exact"], r["scenario"]  # the bare and the ceiling's replays
+        assert r["ceiling"] > 0
         assert set(r["costs_us_per_tick"]) <= set(bench.COST_COLUMNS)
     assert "passivity" in rows[2]["costs_us_per_tick"]  # PO/PC wraps the wall
 

@@ -7,7 +7,13 @@ Notebook API: ``s = hapticbed.load("onedof_wall")`` (a shipped name or a file pa
 
 from __future__ import annotations
 
+import os as _os
 from typing import Any
+
+# Rerun's file sink warns on every recording written without a footer, which hapticbed does on
+# purpose for long runs (hapticbed.record.FOOTER_MAX_S); Rerun's other warnings are kept (warn is
+# its default level). The SDK reads this when it is first imported; a RUST_LOG the user set wins.
+_os.environ.setdefault("RUST_LOG", "warn,re_log_encoding::rrd::file_sink=error")
 
 __version__ = "0.1.0"
 

@@ -1,8 +1,9 @@
 """Reading a run's Rerun recording back: what it holds, its series as a table, and the Result.
 
 Everything is read with the Rerun SDK (`rerun.chunk.RrdReader` -> a chunk store -> its
-DataFusion `reader`), never by re-running; a complete recording (with its footer) is read
-lazily, entity by entity. A recording written by hapticbed.record carries the full scenario
+DataFusion `reader`), never by re-running; a recording with a footer (a run planned up to
+record.FOOTER_MAX_S) is read lazily, entity by entity; one without (a longer run, or one killed)
+is streamed from the file per query, keeping only the entities asked for. A recording written by hapticbed.record carries the full scenario
 (/meta/scenario), the versions, the column table (/meta/run) and every column's values
 bit-exact (float64), so `result()` rebuilds the Result (the blocks are rebuilt from the stored
 scenario, nothing is stepped) and `recompute_metrics()` gives the run's metrics again. A run
@@ -90,33 +91,39 @@ class Recording:
             if not recs:
                 raise LogError(f"{self.path}: holds no recording")
             self.entry = recs[0]
+            self.reader = reader
             try:
                 self.lazy = reader.store(store=self.entry)  # with a footer: chunks read on demand
-                self.store = None
-            except RuntimeError:  # no footer (the run did not end): read it all once
+            except RuntimeError:  # no footer (a killed or a long run): stream the file per query
                 self.lazy = None
-                self.store = reader.stream(store=self.entry).collect()
         if "/meta/scenario" not in self.entities:
             raise LogError(f"{self.path}: not a hapticbed recording (no /meta/scenario)")
 
     # -- what is in it -----------------------------------------------------------------
     @cached_property
     def entities(self) -> dict[str, tuple[int, bool]]:
-        """entity path -> (rows, static), from the store's manifest."""
+        """entity path -> (rows, static), from the footer's manifest or, without a footer, one
+        pass over the file's chunks (nothing is held)."""
         out: dict[str, tuple[int, bool]] = {}
-        summary = self.lazy.summary() if self.lazy is not None else self.store.summary()
-        for line in summary.splitlines():
-            m = _ROW.match(line)
-            if m and not m.group(1).startswith("/__"):
-                rows, static = out.get(m.group(1), (0, True))
-                out[m.group(1)] = (rows + int(m.group(2)), static and m.group(3) == "True")
+        if self.lazy is not None:
+            for line in self.lazy.summary().splitlines():
+                m = _ROW.match(line)
+                if m and not m.group(1).startswith("/__"):
+                    rows, static = out.get(m.group(1), (0, True))
+                    out[m.group(1)] = (rows + int(m.group(2)), static and m.group(3) == "True")
+            return out
+        for chunk in self.reader.stream(store=self.entry):
+            path = chunk.entity_path
+            if not path.startswith("/__"):
+                rows, static = out.get(path, (0, True))
+                out[path] = (rows + chunk.num_rows, static and chunk.is_static)
         return out
 
     def _store(self, contents: str):
-        """A chunk store holding (at least) the entities matching `contents`."""
-        if self.lazy is None:
-            return self.store
-        return self.lazy.stream().filter(content=contents).collect()
+        """A chunk store holding (at least) the entities matching `contents`: read lazily through
+        the footer, or, without one, streamed from the file keeping only those entities."""
+        source = self.lazy.stream() if self.lazy is not None else self.reader.stream(store=self.entry)
+        return source.filter(content=contents).collect()
 
     def _table(self, contents: str, timeline: str | None = "sim"):
         return self._store(contents).reader(timeline, contents=contents).to_arrow_table()

@@ -49,6 +49,11 @@ from hapticbed.loop.columns import AXES
 
 FORCE_SCALE_M_PER_N = scene.FORCE_SCALE_M_PER_N  # arrow length per newton, as in the MuJoCo window
 TORQUE_SCALE_M_PER_N_M = 0.05  # arrow length per newton metre (6-DOF devices)
+FOOTER_MAX_S = 60.0
+"""A run planned longer than this is written without the .rrd footer: the footer is a manifest of
+every chunk, which the SDK holds in memory until the file is closed (measured: ~0.1 MB per
+simulated second of a five-bar run, docs/generated/recording.md). Without it the file is still
+a valid recording (a killed run's has none either); `rerun rrd optimize` adds one after the fact."""
 SERVER_MEMORY = "256MB"  # what a --serve-web server keeps for late viewers (oldest dropped first)
 FORMAT = 2  # /meta/run "format": 2 = streamed chunks with the column table
 
@@ -145,18 +150,21 @@ def _free_port() -> int:
         return sock.getsockname()[1]
 
 
-def open_stream(sinks: Sinks, recording_id: str, say=print) -> rr.RecordingStream:
-    """A RecordingStream sending to every sink of `sinks` (`say` prints where to look)."""
+def open_stream(sinks: Sinks, recording_id: str, say=print, footer: bool = True) -> rr.RecordingStream:
+    """A RecordingStream sending to every sink of `sinks` (`say` prints where to look); the
+    .rrd gets a footer (chunk manifest, for lazy reading) if `footer` (see FOOTER_MAX_S)."""
     rec = rr.RecordingStream("hapticbed", recording_id=recording_id, send_properties=False)
     out = []
     if sinks.path is not None:
-        out.append(rr.FileSink(str(sinks.path)))
+        out.append(rr.FileSink(str(sinks.path), write_footer=footer))
     if sinks.connect:
         out.append(rr.GrpcSink(sinks.connect))
     if sinks.spawn:
         port = _free_port()
         try:
-            rr.spawn(port=port, connect=False, hide_welcome_screen=True)
+            # recording=rec: rr.spawn otherwise asks the global recording (which hapticbed never
+            # makes) whether Rerun is enabled, and silently spawns nothing
+            rr.spawn(port=port, connect=False, hide_welcome_screen=True, recording=rec)
         except Exception as exc:  # no rerun executable, no display
             raise SinkError(f"--spawn: could not start the Rerun viewer ({exc})") from None
         out.append(rr.GrpcSink(f"rerun+http://127.0.0.1:{port}/proxy"))
@@ -222,7 +230,8 @@ class Recorder:
         self.sinks = sinks or Sinks()
         self.path = self.sinks.path
         self.own = rec is None
-        self.rec = rec if rec is not None else open_stream(self.sinks, f"{s.name}-seed{s.seed}", say)
+        self.rec = rec if rec is not None else open_stream(self.sinks, f"{s.name}-seed{s.seed}", say,
+                                                            footer=s.duration_s <= FOOTER_MAX_S)
         self.period_ns = int(round(s.servo_period_s * 1e9))
         self.stride = max(1, int(round(1.0 / (s.record.bodies_hz * s.servo_period_s))))
         self.kin = mujoco.MjData(loop.model)

@@ -5,6 +5,7 @@ killed with SIGKILL leaves a recording `hapticbed inspect` reads, holding every 
 from __future__ import annotations
 
 import json
+import os
 import signal
 import socket
 import subprocess
@@ -129,6 +130,31 @@ def test_unreachable_viewer_is_bad_input_before_the_run(tmp_path):
     assert not (out / "onedof_wall.json").exists() and not (out / "onedof_wall.rrd").exists()
     r = RUNNER.invoke(main, ["run", str(SCENARIOS / "onedof_wall.toml"), "--connect", "http://x:1"])
     assert r.exit_code == 2 and "expected rerun+http://HOST:PORT/proxy" in r.output
+
+
+def test_spawn_streams_into_the_viewer_it_starts(tmp_path):
+    """`--spawn` starts the `rerun` on PATH and streams into it. Here that `rerun` is the real
+    binary run headless (`--serve-grpc`, saving what it receives): no display is needed."""
+    bin_dir, saved, pid = tmp_path / "bin", tmp_path / "viewer.rrd", tmp_path / "viewer.pid"
+    bin_dir.mkdir()
+    fake = bin_dir / "rerun"
+    fake.write_text(f'#!/bin/sh\necho $$ > "{pid}"\n'
+                    f'exec "{RERUN}" --serve-grpc --bind 127.0.0.1 --save "{saved}" "$@"\n')
+    fake.chmod(0o755)
+    env = {**os.environ, "PATH": f"{bin_dir}{os.pathsep}{os.environ['PATH']}"}
+    try:
+        with (tmp_path / "log.txt").open("w") as log:  # the viewer outlives the run: no pipe
+            done = subprocess.run([*HAPTICBED, "run", "onedof_wall", "--out", str(tmp_path / "out"),
+                                   "--spawn", "--set", "duration_s=2"], env=env, stdout=log,
+                                  stderr=subprocess.STDOUT, timeout=300)
+        assert done.returncode == 0, (tmp_path / "log.txt").read_text()
+        deadline = time.monotonic() + 30
+        while rows_in(saved, "/raw/qpos") < 2000 and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert rows_in(saved, "/raw/qpos") == 2000  # every tick reached the spawned viewer
+    finally:
+        if pid.exists():
+            os.kill(int(pid.read_text()), signal.SIGKILL)
 
 
 def test_serve_web_prints_a_url_that_serves_the_viewer(tmp_path):

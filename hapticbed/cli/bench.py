@@ -25,8 +25,13 @@ from hapticbed.cli._common import fail
               help="Instead: time sweep and zwidth on 1 and 2 local workers and an external "
                    "dask cluster on loopback (--repeat rounds), and write the table to this "
                    "Markdown file.")
+@click.option("--recording-cost", "recording_md", default=None, type=click.Path(dir_okay=False),
+              help="Instead: peak memory and .rrd size of recorded 10 s, 600 s and 3600 s "
+                   "five-bar runs (each in a fresh process; minutes), and write the table to "
+                   "this Markdown file.")
 def bench(all_shipped: bool, names: tuple[str, ...], duration_s: float, repeat: int,
-          no_costs: bool, record: bool, as_json: bool, scaling_md: str | None) -> None:
+          no_costs: bool, record: bool, as_json: bool, scaling_md: str | None,
+          recording_md: str | None) -> None:
     """Loop vs bare mujoco.mj_step on each scenario's own model and trajectory: the fixed
     five-bar and maglev cases, plus --scenarios or --all; per-block costs in us per tick."""
     from hapticbed import bench as b
@@ -35,6 +40,16 @@ def bench(all_shipped: bool, names: tuple[str, ...], duration_s: float, repeat: 
 
     if repeat < 1 or duration_s <= 0:
         fail("--repeat: expected >= 1 and --duration: expected > 0")
+    if recording_md is not None:
+        from pathlib import Path
+
+        from hapticbed.analysis import recording_cost
+
+        ms = recording_cost.measure(progress=lambda what: click.echo(what, err=True))
+        path = recording_cost.write_markdown(ms, Path(recording_md),
+                                             f"hapticbed bench --recording-cost {recording_md}")
+        click.echo(path.read_text(encoding="utf-8"))
+        return
     if scaling_md is not None:
         from pathlib import Path
 

@@ -4,6 +4,7 @@
     Fig. 4  position from the sensor and from the estimator (maglev_estimator)
     Fig. 5  force magnitude over the 1 mm square virtual box (maglev_box)
     Fig. 6  position and force during a collision with a stiff surface (maglev_collision)
+    margins the stable region of each axis around the maximum gains (maglev_hover)
 
 Run: `python -m hapticbed.analysis.maglev_figures [OUT_DIR] [--short]`. The estimator trace is replayed
 offline from the run's measured poses and commanded wrenches through a fresh copy of the run's
@@ -157,11 +158,56 @@ def fig3(out: Path) -> Path:
                              "maglev_freqresp: vertical axis at 23 N/mm, 0.165 N s/mm (cf. Fig. 3)")
 
 
+
+def fig_margins(out: Path) -> Path:
+    """Each axis' stable region around the paper's maximum gains (maglev_hover, every other
+    axis at the paper's gains): K_max(B) of the flexible flotor with the paper's point on its
+    boundary, and the rigid flotor's K_max at the paper's B (hapticbed.analysis.bounds)."""
+    from hapticbed.analysis import bounds, linearize
+    from hapticbed.analysis.maglev_modes import AXES, SCENARIO
+
+    factors = np.geomspace(0.4, 2.5, 15)
+    s = scenario.load(SCENARIOS / f"{SCENARIO}.toml")
+    rigid = s.with_(**{"device.flotor": "rigid"})
+    plt = _plt()
+    fig, axes = plt.subplots(2, 3, sharex=True, sharey=True, figsize=(9, 5.5))
+    for i, (name, ax) in enumerate(zip(AXES, axes.flat)):
+        model = linearize.Model(s, i)
+        k, b = linearize.gains_of(s.environment, i)
+        k_max, hint = [], k
+        for f in factors:
+            bd = bounds.boundary(model, f * b, hint)
+            k_max.append(bd.k_max / k)
+            hint = bd.k_max if 0.0 < bd.k_max < np.inf else k
+        k_rigid = bounds.boundary(linearize.Model(rigid, i), b, k).k_max / k
+        ax.fill_between(factors, 0, k_max, color="C0", alpha=0.15, label="stable (flexible flotor)")
+        ax.semilogx(factors, k_max, "-o", ms=3, lw=1, label="K_max(B), flexible flotor")
+        ax.plot([1.0], [1.0], "r*", ms=10, label="paper's maximum gains")
+        ax.axhline(1.0, color="0.7", lw=0.6)
+        ax.axvline(1.0, color="0.7", lw=0.6)
+        ax.set_title(f"{name}: rigid flotor K_max = {k_rigid:.1f} x K at the paper's B", fontsize=8)
+        ax.set_ylim(0, 2.0)
+        ax.set_xticks([0.5, 1.0, 2.0], ["0.5", "1", "2"])
+        ax.minorticks_off()
+    for ax in axes[1]:
+        ax.set_xlabel("B / paper's B")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("K / paper's K")
+    axes[0, 0].legend(fontsize=7, loc="upper left")
+    fig.suptitle("maglev_hover, every other axis at the paper's gains: the exact sampled-loop bound per axis",
+                 fontsize=9)
+    fig.tight_layout()
+    p = out / "maglev_margins.png"
+    fig.savefig(p, dpi=120)
+    plt.close(fig)
+    return p
+
+
 def main(argv: list[str]) -> None:
     out = Path(argv[0]) if argv and not argv[0].startswith("-") else Path("runs/figures")
     short = "--short" in argv
     out.mkdir(parents=True, exist_ok=True)
-    for p in (fig4(out), fig5(out, 4.0 if short else None), fig6(out), fig3(out)):
+    for p in (fig4(out), fig5(out, 4.0 if short else None), fig6(out), fig3(out), fig_margins(out)):
         print(f"wrote {p}")
 
 

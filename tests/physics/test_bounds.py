@@ -21,7 +21,7 @@ from hapticbed.loop import Loop
 LINEAR_FIVEBAR = {"sensing.encoder_counts_per_rev": 0, "device.joint_coulomb_n_m": 0.0,
                   "device.passive_coulomb_n_m": 0.0, "device.motor_torque_limit_n_m": 1000.0}
 IDEAL_MAGLEV = {"device.sensor_resolution_m": 0.0, "device.sensor_resolution_rad": 0.0,
-                "device.sensor_noise_m": 0.0, "device.sensor_noise_rad": 0.0, "device.flotor": "rigid"}
+                "device.sensor_noise_m": 0.0, "device.sensor_noise_rad": 0.0}
 
 
 @pytest.mark.parametrize("b, overrides, plant", [
@@ -122,10 +122,17 @@ def test_fivebar_slide_along_the_wall_is_a_device_pole_not_a_wall_pole():
     assert 1e3 < bd.k_max < 1e6
 
 
-@pytest.mark.parametrize("axis, offset", [(2, 2e-5), (5, 2e-4)])
-def test_maglev_axis_simulated_boundary_within_1_percent(axis, offset):
-    # Paper's gains on every other axis and the paper's damping on this one; the rigid flotor.
-    s = scn.load(SCENARIOS / "maglev_hover.toml", IDEAL_MAGLEV)
+@pytest.mark.parametrize("axis, offset, flotor", [(2, 2e-5, "rigid"), (5, 2e-4, "rigid"),
+                                                  (2, 2e-5, "flexible"), (5, 2e-4, "flexible")])
+def test_maglev_axis_simulated_boundary_within_1_percent(axis, offset, flotor):
+    # Paper's gains on every other axis and the paper's damping on this one; the rigid flotor,
+    # and the flexible one whose structural modes set its bound (models/maglev.xml). There the
+    # crossing pole moves slowly with K (|z| = 0.9998 at 0.99 K_max, 1.0002 at 1.01 on z: -17 %
+    # and +22 % per second), so its runs last 4 s instead of 1.
+    over = {**IDEAL_MAGLEV, "device.flotor": flotor}
+    if flotor == "flexible":
+        over["duration_s"] = 4.0
+    s = scn.load(SCENARIOS / "maglev_hover.toml", over)
     b = s.environment.damping[axis]
     bd = bounds.boundary(linearize.Model(s, axis), b)
     for factor, want in ((0.99, "stable"), (1.01, "unstable")):

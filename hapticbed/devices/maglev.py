@@ -184,7 +184,7 @@ class Maglev(Device):
             return
         mujoco.mj_forward(m, d)
         shell = m.body("shell").id
-        mass, _ = flotor_inertia(m)
+        mass = flotor_inertia(m)[0] + self.cfg.payload_kg  # the payload rides on the shell
         lift = np.array([0.0, 0.0, -mass * float(m.opt.gravity[2])])
         mujoco.mj_applyFT(m, d, lift, np.zeros(3), d.xipos[shell], shell, d.qfrc_applied)
         self.relax_structure(m, d)

@@ -128,3 +128,17 @@ def test_closed_loop_response_has_the_notches():
         f_min = f[sel][i]
         assert abs(f_min - f_notch) < 1.5
         assert db[sel][i] < np.interp([f_min - 3.0, f_min + 3.0], f, db).min() - 1.0
+
+
+@pytest.mark.parametrize("payload_kg", [0.0, 1.0])
+def test_run_starts_with_the_structure_deflected_as_in_hover(payload_kg):
+    """The coils carry the flotor (and any payload on the shell), so the structure's spring
+    carries only the sensed body's weight: flex_z = m_sensed g / k_z, whatever the payload."""
+    from hapticbed.loop import Loop
+
+    lp = Loop(scn.load(HOVER, {"device.payload_kg": payload_kg}))
+    m, d = lp.model, lp.data
+    j = m.joint("flex_z").id
+    sensed = m.body_mass[m.body("flotor").id]  # the cables' weight is the stator's (gravcomp)
+    want = sensed * -m.opt.gravity[2] / m.jnt_stiffness[j]
+    assert d.qpos[m.jnt_qposadr[j]] == pytest.approx(want, rel=1e-3)

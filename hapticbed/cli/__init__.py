@@ -8,8 +8,16 @@ argument errors come back fast.
 from __future__ import annotations
 
 import importlib
+import os
 
 import click
+
+# No verb renders offscreen with MuJoCo (`interact` opens its own GLFW window through
+# mujoco.viewer), so `import mujoco` need not set up an OpenGL context: that loads GLFW, whose
+# Python binding starts a second Python process to check the library's version (tens of ms,
+# more on a loaded machine) in every command. MUJOCO_GL is MuJoCo's own switch; a value the
+# user set is kept.
+os.environ.setdefault("MUJOCO_GL", "disable")
 
 VERBS = ("run", "validate", "list", "check", "inspect", "rerun", "interact", "compare", "fme",
          "freqresp", "sweep", "zwidth", "bounds", "fit", "bench", "report", "figures")

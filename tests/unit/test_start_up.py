@@ -17,9 +17,9 @@ HEAVY = ("scipy.signal", "control", "matplotlib", "pandas", "dask", "distributed
 
 
 def _loaded_after(code: str) -> list[str]:
-    """Heavy modules loaded by a fresh interpreter that ran `code`."""
+    """Heavy modules (and scipy, mujoco, glfw) loaded by a fresh interpreter that ran `code`."""
     probe = (f"{code}\nimport json, sys\n"
-             f"print(json.dumps(sorted(m for m in {HEAVY!r} + ('scipy', 'mujoco') "
+             f"print(json.dumps(sorted(m for m in {HEAVY!r} + ('scipy', 'mujoco', 'glfw') "
              f"if m in sys.modules)))")
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
                          check=True)
@@ -45,3 +45,4 @@ def test_validate_loads_no_heavy_module(name):
             "assert r.exit_code == 0, r.output")
     loaded = _loaded_after(code)
     assert not set(loaded) & set(HEAVY), loaded
+    assert "mujoco" in loaded and "glfw" not in loaded  # no OpenGL context (MUJOCO_GL=disable)

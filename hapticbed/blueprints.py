@@ -62,37 +62,78 @@ def series_view(name: str, series: Sequence[tuple[str, Sequence[int], str]], **k
         plot_legend=rrb.PlotLegend(corner="LeftTop", visible=len(series) > 1), **kw)
 
 
+def shared_view(name: str, entity: str, members: Sequence[tuple[str, Sequence[int], str]], **kw) -> rrb.TimeSeriesView:
+    """A time-series view of one entity whose instances are the series `members` = (series
+    path, rgb, legend name), in instance order (see `shared`)."""
+    return rrb.TimeSeriesView(
+        name=name, origin="/", contents=[entity],
+        overrides={entity: rr.SeriesLines(colors=[list(c) for _, c, _ in members], names=[n for _, _, n in members],
+                                          widths=[1.5] * len(members)).visualizer()},
+        plot_legend=rrb.PlotLegend(corner="LeftTop", visible=len(members) > 1), **kw)
+
+
+SATURATED_RGB = (240, 140, 20)
+HAND_RGB = (44, 160, 44)
+
+
 def _task_units(i: int) -> tuple[str, str, str]:
     """(position, velocity, force) units of task axis i (translations, then rotations)."""
     return ("m", "m/s", "N") if i < 3 else ("rad", "rad/s", "N m")
 
 
-def axis_views(n_task: int, joints: Sequence[str]) -> dict[str, list[rrb.TimeSeriesView]]:
+def shared(n_task: int, joints: Sequence[str], has_hand: bool,
+           has_contact: bool) -> dict[str, list[tuple[str, Sequence[int], str]]]:
+    """The series that are plotted together, and so recorded as the instances of one entity:
+    {entity: [(series path, rgb, legend name), ...]} in instance order. One entity holds one
+    time column and one row index for all its series (a series on its own entity costs Rerun
+    ~28 bytes of index per tick beside its 8 bytes of value: docs/measured-facts.md). A series
+    keeps its path as its name ("/position/measured/x", a Result column's entity); the recording
+    says where each one is (/meta/run "shared")."""
+    out: dict[str, list[tuple[str, Sequence[int], str]]] = {}
+    for a in AXES[:n_task]:  # what the controller had first, the truth drawn over it
+        out[f"/position/{a}"] = [(f"/position/measured/{a}", SENSED_RGB, "measured"),
+                                 (f"/position/true/{a}", TRUE_RGB, "true")]
+        out[f"/velocity/{a}"] = [(f"/velocity/estimated/{a}", SENSED_RGB, "estimated"),
+                                 (f"/velocity/true/{a}", TRUE_RGB, "true")]
+        out[f"/force/{a}"] = [(f"/force/commanded/{a}", COMMANDED_RGB, "commanded"),
+                              (f"/force/saturated/{a}", SATURATED_RGB, "commanded, saturated"),
+                              (f"/force/applied/{a}", FELT_RGB, "applied by the motors")]
+        if has_hand:
+            out[f"/force/{a}"].append((f"/force/hand/{a}", HAND_RGB, "by the hand"))
+    for j in joints:
+        out[f"/torque/{j}"] = [(f"/torque/commanded/{j}", COMMANDED_RGB, "commanded"),
+                               (f"/torque/applied/{j}", FELT_RGB, "applied")]
+    if has_contact:
+        out[contact.SPEED] = [(contact.SPEED_ESTIMATED, SENSED_RGB, "estimated"),
+                              (contact.SPEED_TRUE, TRUE_RGB, "true")]
+        out[contact.FORCE] = [(contact.FORCE_COMMANDED, COMMANDED_RGB, "commanded"),
+                              (contact.FORCE_FELT, FELT_RGB, "felt")]
+    return out
+
+
+def axis_views(n_task: int, joints: Sequence[str], has_hand: bool = False) -> dict[str, list[rrb.TimeSeriesView]]:
     """Per task axis: position (true vs measured), velocity (true vs estimated), force (applied
-    vs commanded); per joint: torque (applied vs commanded)."""
+    vs commanded, saturated, and the hand's); per joint: torque (applied vs commanded)."""
+    sh = shared(n_task, joints, has_hand, False)
     out: dict[str, list[rrb.TimeSeriesView]] = {"position": [], "velocity": [], "force": [], "torque": []}
     for i, a in enumerate(AXES[:n_task]):
         pu, vu, fu = _task_units(i)
-        out["position"].append(series_view(f"position {a} ({pu})", [
-            (f"/position/true/{a}", TRUE_RGB, "true"), (f"/position/measured/{a}", SENSED_RGB, "measured")]))
-        out["velocity"].append(series_view(f"velocity {a} ({vu})", [
-            (f"/velocity/true/{a}", TRUE_RGB, "true"), (f"/velocity/estimated/{a}", SENSED_RGB, "estimated")]))
-        out["force"].append(series_view(f"{'force' if i < 3 else 'torque'} {a} ({fu})", [
-            (f"/force/applied/{a}", FELT_RGB, "applied"), (f"/force/commanded/{a}", COMMANDED_RGB, "commanded")]))
+        out["position"].append(shared_view(f"position {a} ({pu})", f"/position/{a}", sh[f"/position/{a}"]))
+        out["velocity"].append(shared_view(f"velocity {a} ({vu})", f"/velocity/{a}", sh[f"/velocity/{a}"]))
+        out["force"].append(shared_view(f"{'force' if i < 3 else 'torque'} {a} ({fu})", f"/force/{a}",
+                                        sh[f"/force/{a}"]))
     for j in joints:
-        out["torque"].append(series_view(f"joint torque {j} (N m)", [
-            (f"/torque/applied/{j}", FELT_RGB, "applied"), (f"/torque/commanded/{j}", COMMANDED_RGB, "commanded")]))
+        out["torque"].append(shared_view(f"joint torque {j} (N m)", f"/torque/{j}", sh[f"/torque/{j}"]))
     return out
 
 
 def contact_views() -> list[rrb.TimeSeriesView]:
     """Depth (mm), speed into the surface (mm/s), normal force felt vs commanded (N), energy (J)."""
+    sh = shared(0, (), False, True)
     return [
         series_view("penetration depth (mm)", [(contact.DEPTH, TRUE_RGB, "depth")]),
-        series_view("velocity into the surface (mm/s)", [
-            (contact.SPEED_TRUE, TRUE_RGB, "true"), (contact.SPEED_ESTIMATED, SENSED_RGB, "estimated")]),
-        series_view("normal force (N)", [
-            (contact.FORCE_FELT, FELT_RGB, "felt"), (contact.FORCE_COMMANDED, COMMANDED_RGB, "commanded")]),
+        shared_view("velocity into the surface (mm/s)", contact.SPEED, sh[contact.SPEED]),
+        shared_view("normal force (N)", contact.FORCE, sh[contact.FORCE]),
         energy_view(),
     ]
 
@@ -164,7 +205,7 @@ def run(device, renderer, channels_by_block: Mapping[str, Sequence[str]]) -> rrb
 
     cam = scene.camera(device, scene.shapes(renderer, device))
     has_contact = contact.Frame.of(renderer, device.n_task) is not None
-    per = axis_views(device.n_task, list(device.sensed_joints))
+    per = axis_views(device.n_task, list(device.sensed_joints), device.has_hand)
     left: list = [device_view(cam)]
     if has_contact:
         left.append(xy_view(FORCE_PENETRATION, "force felt vs penetration", points_rgb=FELT_RGB))

@@ -25,6 +25,8 @@ MM = 1e3  # mm per m
 _GRAD_STEP_M = 1e-6  # central difference of the depth (exact for planar faces)
 
 DEPTH = "/contact/depth_mm"
+SPEED = "/contact/velocity_into_mm_per_s"  # the entity of the two speed series (true, estimated)
+FORCE = "/contact/force_normal_n"  # the entity of the two normal-force series (felt, commanded)
 SPEED_TRUE = "/contact/velocity_into_mm_per_s/true"
 SPEED_ESTIMATED = "/contact/velocity_into_mm_per_s/estimated"
 FORCE_FELT = "/contact/force_normal_n/felt"

@@ -151,7 +151,13 @@ class Recording:
     @cached_property
     def run_meta(self) -> dict[str, Any] | None:
         run = self.meta("run")
-        return run if run and run.get("format") == record.FORMAT else None
+        return run if run and run.get("format") in (2, record.FORMAT) else None  # 2: no shared entities
+
+    @cached_property
+    def located(self) -> dict[str, tuple[str, int]]:
+        """series path -> (entity, instance) for the series that share an entity (/meta/run)."""
+        shared = (self.run_meta or {}).get("shared", {})
+        return {p: (ent, i) for ent, members in shared.items() for i, p in enumerate(members)}
 
     @property
     def has_raw(self) -> bool:
@@ -183,7 +189,7 @@ class Recording:
         if self.end is not None:
             return int(self.end["servo_ticks"])
         ents = [e for c in self.columns for e in c.entities()]
-        return min((self.entities.get(e, (0, False))[0] for e in ents), default=0)
+        return min((self.entities.get(self.located.get(e, (e, 0))[0], (0, False))[0] for e in ents), default=0)
 
     @cached_property
     def times_s(self) -> np.ndarray:
@@ -200,12 +206,19 @@ class Recording:
         return float(t[0]), float(t[-1]), rate
 
     # -- series --------------------------------------------------------------------------
-    def scalars(self, entity: str, width: int) -> np.ndarray:
-        """(rows, width) values of a Scalars entity, in time order."""
+    def scalars(self, entity: str, width: int | None = None) -> np.ndarray:
+        """(rows, width) values of a Scalars entity, in time order (width: from the data)."""
         tab = self._table(entity)
         col = tab.column(f"{entity}:Scalars:scalars").combine_chunks()
         flat = np.asarray(col.flatten().to_numpy(zero_copy_only=False), dtype=np.float64)
+        if width is None:
+            width = int(col.value_lengths()[0].as_py()) if len(col) else 1
         return flat.reshape(-1, width)
+
+    def series_values(self, path: str) -> np.ndarray:
+        """One series by its path (/position/measured/x), wherever it is recorded, (rows,)."""
+        ent, i = self.located.get(path, (path, 0))
+        return self.scalars(ent)[:, i]
 
     def field(self, name: str, ticks: int | None = None) -> np.ndarray:
         """The column `name` of the table (a Result field, or "channels/<block>"), (ticks, width)."""
@@ -216,7 +229,7 @@ class Recording:
         if col.width == 0:
             return np.zeros((n, 0))
         if col.per_axis:
-            return np.column_stack([self.scalars(e, 1)[:n, 0] for e in col.entities()])
+            return np.column_stack([self.series_values(e)[:n] for e in col.entities()])
         return self.scalars(col.entity, col.width)[:n]
 
     def channels(self, ticks: int | None = None) -> dict[str, np.ndarray]:
@@ -258,7 +271,10 @@ class Recording:
                 values = full
             else:
                 values = flat.reshape(len(lengths), width)
-            if width == 1:
+            members = (self.run_meta or {}).get("shared", {}).get(entity)
+            if members is not None and len(members) == width:  # series sharing one entity
+                out.update({p: values[:, i] for i, p in enumerate(members)})
+            elif width == 1:
                 out[entity] = values[:, 0]
             else:
                 for i in range(width):

@@ -9,18 +9,22 @@ A run killed mid-way leaves an .rrd holding every chunk sent so far (`hapticbed.
 it and says it is incomplete: no /meta/end). The recording carries the full scenario (JSON),
 the versions and the column table, so a log alone is enough to re-run and rebuild the run.
 
-Entity layout (timeline `sim`, a duration; the column table in hapticbed.loop.columns):
-    /position/{true,measured}/<axis>     m
-    /velocity/{true,estimated}/<axis>    m/s
-    /force/{commanded,saturated,applied,hand}/<axis>  N  (commanded: the renderer's force;
-                                         saturated: what the clipped motor commands stand for;
-                                         applied: by the motors at the handle, truth)
-    /torque/{commanded,applied}/<joint>  N m at the joint
+Series (timeline `sim`, a duration; the column table in hapticbed.loop.columns). A series is
+named by its path; the series plotted together are the instances of one entity (/position/x
+holds /position/true/x and /position/measured/x: blueprints.shared, listed in /meta/run
+"shared"), so that they share one time column and row index:
+    /position/{true,measured}/<axis>     m                    entity /position/<axis>
+    /velocity/{true,estimated}/<axis>    m/s                  entity /velocity/<axis>
+    /force/{applied,commanded,saturated,hand}/<axis>  N       entity /force/<axis>
+                                         (commanded: the renderer's force; saturated: what the
+                                         clipped motor commands stand for; applied: by the
+                                         motors at the handle, truth; hand: the operator's)
+    /torque/{applied,commanded}/<joint>  N m at the joint     entity /torque/<joint>
     /energy/device                       J, cumulative motor work
     /contact/depth_mm                    mm (> 0 inside the environment); with the other contact
                                          series (speed into the surface, normal force felt and
-                                         commanded: hapticbed.contact) and /force_penetration
-                                         (force felt vs penetration, 2D points)
+                                         commanded: hapticbed.contact, two entities) and
+                                         /force_penetration (force felt vs penetration, 2D points)
     /blocks/<block>/<channel>            block signals (PO/PC energy, brake torque, F/T, ...)
     /world/...                           bodies (transforms per frame), wall, force arrow
                                          (6-DOF: also the torque arrow /world/handle_torque)
@@ -55,7 +59,7 @@ every chunk, which the SDK holds in memory until the file is closed (measured: ~
 simulated second of a five-bar run, docs/generated/recording.md). Without it the file is still
 a valid recording (a killed run's has none either); `rerun rrd optimize` adds one after the fact."""
 SERVER_MEMORY = "256MB"  # what a --serve-web server keeps for late viewers (oldest dropped first)
-FORMAT = 2  # /meta/run "format": 2 = streamed chunks with the column table
+FORMAT = 3  # /meta/run "format": 3 = streamed chunks, the column table, series sharing entities
 
 
 class SinkError(Exception):
@@ -238,6 +242,9 @@ class Recorder:
         self.contact = contact.Frame.of(self.renderer, self.device.n_task)
         self.fp = (xyplot.Axes(blueprints.FORCE_PENETRATION, "penetration (mm)", "force felt (N)")
                    if self.contact is not None else None)
+        self.shared = {ent: [p for p, _, _ in members] for ent, members in blueprints.shared(
+            self.device.n_task, list(self.device.sensed_joints), self.device.has_hand,
+            self.contact is not None).items()}
         self.start(interactive)
 
     def start(self, interactive: bool = False) -> None:
@@ -250,7 +257,8 @@ class Recorder:
         run = {"format": FORMAT, "servo_period_s": s.servo_period_s, "planned_ticks": s.n_ticks,
                "interactive": bool(interactive),
                "columns": [{"name": c.name, "kind": c.kind, "labels": list(c.labels), "entity": c.entity,
-                            "per_axis": c.per_axis, "unit": c.unit} for c in self.columns]}
+                            "per_axis": c.per_axis, "unit": c.unit} for c in self.columns],
+               "shared": self.shared}
         rec.log("/meta/run", text(json.dumps(run)), static=True)
         scene.log_environment(rec, self.renderer, dev)
         m = dev.model
@@ -269,50 +277,53 @@ class Recorder:
         n = len(arrays["qpos"])
         ticks = np.arange(k0, k0 + n, dtype=np.int64)
         out = _Columns(self.rec, ticks, self.period_ns)
+        series: dict[str, np.ndarray] = {}  # one value per tick, by series path
         for c in self.columns:
             if c.kind == "channel":
                 for label, ent in zip(c.labels, c.entities()):
-                    out.scalars(ent, channels[label])
+                    series[ent] = channels[label]
             elif c.per_axis:
                 for i, ent in enumerate(c.entities()):
-                    out.scalars(ent, arrays[c.name][:, i])
+                    series[ent] = arrays[c.name][:, i]
             elif c.width:
                 out.scalars(c.entity, arrays[c.name])
         ax, joints = AXES[: dev.n_task], list(dev.sensed_joints)
-        series = {"/position/true": (derived["x_true"], ax), "/velocity/true": (derived["v_true"], ax),
-                  "/force/applied": (derived["f_applied"], ax),
-                  "/force/saturated": (saturated_force(dev, arrays["u_cmd"], arrays["q_meas"]), ax),
-                  "/force/hand": (derived["hand_force"], ax),
-                  "/torque/applied": (derived["joint_torque"], joints)}
-        for root, (arr, names) in series.items():
+        derived_series = {"/position/true": (derived["x_true"], ax), "/velocity/true": (derived["v_true"], ax),
+                          "/force/applied": (derived["f_applied"], ax),
+                          "/force/saturated": (saturated_force(dev, arrays["u_cmd"], arrays["q_meas"]), ax),
+                          "/force/hand": (derived["hand_force"], ax),
+                          "/torque/applied": (derived["joint_torque"], joints)}
+        for root, (arr, names) in derived_series.items():
             if arr is not None:
                 for i, name in enumerate(names):
-                    out.scalars(f"{root}/{name}", arr[:, i])
-        out.scalars("/energy/device", derived["device_energy_j"])
+                    series[f"{root}/{name}"] = arr[:, i]
+        series["/energy/device"] = derived["device_energy_j"]
         if self.contact is not None:
-            self._contact(out, arrays, channels, derived)
+            series.update(self._contact(arrays, channels, derived, out.ns))
+        for ent, members in self.shared.items():  # plotted together: one entity, one instance each
+            out.scalars(ent, np.column_stack([series.pop(p) for p in members]))
+        for ent, values in series.items():
+            out.scalars(ent, values)
         self._bodies(ticks, arrays["qpos"], derived["f_applied"])
 
-    def _contact(self, out: _Columns, arrays, channels, derived) -> None:
+    def _contact(self, arrays, channels, derived, ns: np.ndarray) -> dict[str, np.ndarray]:
         """The contact frame's series (depth in mm, speed into the surface, normal force felt
-        and commanded: hapticbed.contact) and the force-penetration points."""
+        and commanded: hapticbed.contact), returned; the force-penetration points, sent."""
         n = self.device.n_task
         ft_names = [f"ft_{a}" for a in AXES[:n]]
         ft = np.column_stack([channels[c] for c in ft_names]) if all(c in channels for c in ft_names) else None
         felt = contact.felt_force(derived["f_applied"], ft)
         series = self.contact.series(derived["x_true"], derived["v_true"], arrays["v_est"], arrays["f_cmd"], felt)
-        for path, values in series.items():
-            out.scalars(path, values)
         inside = series[contact.DEPTH] > 0.0  # penetration: the ticks in contact only
         depth_mm, felt_n = series[contact.DEPTH][inside], series[contact.FORCE_FELT][inside]
         if self.fp.grow(depth_mm, felt_n):  # first chunk, or the frame grew: draw it (static)
             for path, archetype in self.fp.statics():
                 self.rec.log(path, archetype, static=True)
-        if not inside.any():
-            return
-        rr.send_columns(self.fp.points_path, indexes=[rr.TimeColumn("sim", duration=out.ns[inside])],
-                        columns=rr.Points2D.columns(positions=np.column_stack([depth_mm, felt_n])),
-                        recording=self.rec)
+        if inside.any():
+            rr.send_columns(self.fp.points_path, indexes=[rr.TimeColumn("sim", duration=ns[inside])],
+                            columns=rr.Points2D.columns(positions=np.column_stack([depth_mm, felt_n])),
+                            recording=self.rec)
+        return series
 
     def _bodies(self, ticks: np.ndarray, qpos: np.ndarray, f_applied: np.ndarray) -> None:
         """Body transforms and the handle force arrow at `bodies_hz` (every stride-th tick of the

@@ -89,6 +89,18 @@ def read_rrd(path: Path) -> dict[str, dict[str, list]]:
     return out
 
 
+def rrd_series(rrd: dict[str, dict[str, list]], path: str) -> tuple[list, list]:
+    """(times in s, values) of the series `path` in a `read_rrd` dict, wherever it is recorded:
+    series plotted together are the instances of one entity (/meta/run "shared")."""
+    import json
+
+    text = rrd["/meta/run"]["TextDocument:text"][0]
+    shared = json.loads(text[0] if isinstance(text, list) else text).get("shared", {})
+    where = {p: (ent, i) for ent, members in shared.items() for i, p in enumerate(members)}
+    ent, i = where.get(path, (path, 0))
+    return rrd[ent]["sim"], [v[i] for v in rrd[ent]["Scalars:scalars"]]
+
+
 def blueprint_views(path: Path) -> dict[str, tuple[str, str]]:
     """{display name: (view class, space origin)} of the blueprint stored in the .rrd."""
     import rerun as rr

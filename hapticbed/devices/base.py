@@ -66,6 +66,11 @@ class Device:
         self.spec = spec
         self._hand_added = False
 
+    @property
+    def has_hand(self) -> bool:
+        """Whether the operator's hand actuators were added to the model (hapticbed.model.build)."""
+        return self._hand_added
+
     # -- model construction ---------------------------------------------------------------
     def customize(self, spec: mujoco.MjSpec) -> None:
         """Apply scenario device parameters to the MJCF spec before compiling."""

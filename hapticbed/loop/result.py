@@ -38,7 +38,7 @@ def f_applied(jac: np.ndarray, tau: np.ndarray) -> np.ndarray:
 
 
 def hand_force(dev, actuator_force: np.ndarray) -> np.ndarray | None:
-    if not getattr(dev, "_hand_added", False):
+    if not dev.has_hand:
         return None
     return actuator_force[:, dev.hand_spring_ids] + actuator_force[:, dev.hand_force_ids]
 

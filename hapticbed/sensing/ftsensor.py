@@ -64,7 +64,7 @@ class ForceSensor(TickBlock):
             sections = ("environment", "passivity", "actuation") if scenario else ()
             needs = [sec for sec in sections if getattr(getattr(scenario, sec), "needs_force_sensor", False)]
             enabled = bool(needs)
-        if not enabled or not getattr(device, "_hand_added", False):
+        if not enabled or not device.has_hand:
             return
         if device.n_task > len(AXES):  # the sensor reads a force on at most 3 translational axes
             why = f"reads the handle's force on at most {len(AXES)} axes, not the {device.name}'s {device.n_task}-D wrench"

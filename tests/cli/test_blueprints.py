@@ -75,7 +75,7 @@ def test_run_recordings_hold_what_their_layout_names(tmp_path):
         res = Loop(load(name, duration_s=0.05)).run()
         path = record.write(res, tmp_path / f"{name}.rrd")
         named, views = check_blueprint_entities(path)
-        assert {f"/position/true/{a}" for a in ("x", "y", "z", "rx", "ry", "rz")} <= named
-        contact_series = {p for p in named if p.startswith("/contact/")}
-        assert (len(contact_series) == 5) == has_contact and (not contact_series) == (not has_contact)
+        assert {f"/position/{a}" for a in ("x", "y", "z", "rx", "ry", "rz")} <= named
+        contact_entities = {p for p in named if p.startswith("/contact/")}  # depth, speed (2), force (2)
+        assert (len(contact_entities) == 3) == has_contact and (not contact_entities) == (not has_contact)
         assert any(v["class"] == "3D" and v["origin"] == "/world" for v in views)

@@ -10,7 +10,7 @@ import re
 import mujoco
 import numpy as np
 import pytest
-from helpers import FIVEBAR, ONEDOF, RUNNER, SCENARIOS, blueprint_views, read_rrd, write
+from helpers import FIVEBAR, ONEDOF, RUNNER, SCENARIOS, blueprint_views, read_rrd, rrd_series, write
 
 import hapticbed
 from hapticbed import bench, metrics, record, registry
@@ -90,8 +90,8 @@ def test_json_document(fivebar_run):
 
 
 def _series(rrd, path):
-    ent = rrd[path]
-    return np.array(ent["sim"]), np.array([v[0] for v in ent["Scalars:scalars"]])
+    t, v = rrd_series(rrd, path)
+    return np.array(t), np.array(v)
 
 
 def test_rrd_series_equal_the_run(fivebar_run):

@@ -361,8 +361,12 @@ def test_recording_has_the_flotor_pose_and_wrench(tmp_path):
     paths = {str(c.entity_path) for c in schema.component_columns()}
     # the flotor's pose in 3D, the wrench (force arrow + the six components), the wall
     assert {"/world/bodies/flotor", "/world/handle_force", "/world/handle_torque",
-            "/force/applied/z", "/force/applied/rz",
-            "/world/environment/wall0"} <= paths
+            "/force/z", "/force/rz", "/world/environment/wall0"} <= paths
+    from hapticbed import logs
+
+    rec = logs.Recording(p)  # the applied wrench's components are instances of /force/<axis>
+    assert rec.located["/force/applied/z"] == ("/force/z", 2)
+    np.testing.assert_array_equal(rec.series_values("/force/applied/rz"), res.f_applied[:, 5])
 
 
 def test_same_seed_same_run():

@@ -59,6 +59,13 @@ duration_s = 0.05
 RUNNER = CliRunner()
 
 
+def markdown_rows(path: Path) -> list[dict[str, str]]:
+    """The rows of the (first) markdown table in `path`, as {header: cell text}."""
+    lines = [ln for ln in path.read_text(encoding="utf-8").splitlines() if ln.startswith("|")]
+    head = [c.strip() for c in lines[0].strip("|").split("|")]
+    return [dict(zip(head, (c.strip() for c in ln.strip("|").split("|")))) for ln in lines[2:]]
+
+
 def write(folder: Path, text: str, name: str = "s.toml") -> Path:
     """A scenario file `name` with `text` in `folder`."""
     p = folder / name

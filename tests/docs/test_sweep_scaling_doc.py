@@ -7,7 +7,7 @@ from __future__ import annotations
 import re
 
 import pytest
-from helpers import ROOT
+from helpers import ROOT, markdown_rows
 
 from hapticbed import scaling, sweep
 
@@ -15,9 +15,7 @@ DOC = ROOT / "docs" / "generated" / "sweep-scaling.md"
 
 
 def _rows() -> list[dict[str, str]]:
-    lines = [ln for ln in DOC.read_text(encoding="utf-8").splitlines() if ln.startswith("|")]
-    head = [c.strip() for c in lines[0].strip("|").split("|")]
-    return [dict(zip(head, (c.strip() for c in ln.strip("|").split("|")))) for ln in lines[2:]]
+    return markdown_rows(DOC)
 
 
 def test_the_table_is_generated_by_the_command():

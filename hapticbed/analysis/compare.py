@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from hapticbed import contact
+from hapticbed.analysis import figure
 
 ROWS = (
     ("bounces", "bounces", 1.0, "{:.0f}"),
@@ -89,10 +90,7 @@ def _ft(r) -> np.ndarray | None:
 def plots(results, out: Path, stem: str, window_s: tuple[float, float] = (-0.1, 0.8)) -> list[Path]:
     """Paper style (Kwon & Song Figs. 8-9): one column per run, position / velocity / force
     vs time from the first contact, plus force vs position of every run overlaid."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = figure.pyplot()
 
     ncol = len(results)
     fig, axes = plt.subplots(3, ncol, figsize=(2.6 * ncol + 1, 7), sharex=True, squeeze=False)
@@ -115,12 +113,8 @@ def plots(results, out: Path, stem: str, window_s: tuple[float, float] = (-0.1, 
     ax2.grid(alpha=0.3)
     ax2.legend(fontsize=7)
     paths = [out / f"{stem}_time.png", out / f"{stem}_force_position.png"]
-    fig.tight_layout()
-    fig.savefig(paths[0], dpi=110)
-    fig2.tight_layout()
-    fig2.savefig(paths[1], dpi=110)
-    plt.close(fig)
-    plt.close(fig2)
+    figure.save(fig, paths[0])
+    figure.save(fig2, paths[1])
     return paths
 
 
@@ -131,10 +125,7 @@ def friction_plot(results, out: Path, stem: str) -> Path | None:
     runs = [r for r in results if "friction_n" in r.channels and _ft(r) is not None]
     if not runs:
         return None
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = figure.pyplot()
 
     fig, axes = plt.subplots(4, len(runs), figsize=(3.2 * len(runs) + 1, 9), squeeze=False)
     for c, r in enumerate(runs):
@@ -159,10 +150,7 @@ def friction_plot(results, out: Path, stem: str) -> Path | None:
     for row, lab in enumerate(("slide (mm)", "normal load (N)", "friction (N)", "friction (N)")):
         axes[row][0].set_ylabel(lab)
     path = out / f"{stem}_friction.png"
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return figure.save(fig, path)
 
 
 def log_run(rec, r, index: int, fp) -> None:

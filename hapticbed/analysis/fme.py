@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hapticbed.analysis import figure
 from hapticbed.devices.fivebar import LINK_M
 
 WORKSPACE_M = ((-0.19, 0.19), (0.09, 0.32))  # Kwon & Song Sec. 2.1
@@ -68,10 +69,7 @@ def table(step_m: float = 0.01) -> dict[str, dict[str, float]]:
 
 
 def plot(path: Path, step_m: float = 0.01) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = figure.pyplot()
 
     x, y = grid(step_m)
     fmin, _ = force_range(x, y, MOTOR_JOINT_N_M)
@@ -89,7 +87,4 @@ def plot(path: Path, step_m: float = 0.01) -> Path:
     ax.set_ylabel("y (mm)")
     ax.set_title("Force manipulability, motor-driven (Kwon & Song Fig. 2)")
     ax.set_aspect("equal")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return figure.save(fig, path, dpi=120)

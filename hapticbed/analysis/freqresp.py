@@ -28,6 +28,7 @@ from pathlib import Path
 import control as ct
 import numpy as np
 
+from hapticbed.analysis import figure
 from hapticbed.estimation.model_based import steady_gain
 
 
@@ -168,10 +169,7 @@ def response(scenario, sets: dict | None = None) -> dict:
 
 
 def bode_png(runs: list[tuple[str, dict]], path: Path, title: str) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = figure.pyplot()
 
     fig, (a1, a2) = plt.subplots(2, 1, sharex=True, figsize=(7, 6))
     for label, r in runs:
@@ -192,8 +190,5 @@ def bode_png(runs: list[tuple[str, dict]], path: Path, title: str) -> Path:
     a1.set_title(title, fontsize=9)
     a2.set_ylabel("phase (deg)")
     a2.set_xlabel("frequency (Hz)")
-    fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return figure.save(fig, path, dpi=120)

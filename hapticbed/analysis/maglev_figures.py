@@ -19,20 +19,12 @@ from pathlib import Path
 import numpy as np
 
 from hapticbed import scenario, sensing
+from hapticbed.analysis import figure
 from hapticbed.loop import Loop
 from hapticbed.resources import scenarios_dir
 
 SCENARIOS = scenarios_dir()
 GRIP_M = 0.04857  # models/maglev.xml: top of the ball grip above the centre of mass
-
-
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def estimator_trace(res) -> np.ndarray:
@@ -64,7 +56,7 @@ def fig4(out: Path, duration_s: float | None = None) -> Path:
         s = s.with_(duration_s=duration_s)
     res = Loop(s).run()
     xe = estimator_trace(res)
-    plt = _plt()
+    plt = figure.pyplot()
     fig, ax = plt.subplots(figsize=(7, 3.5))
     ax.plot(res.t, res.x_meas[:, 0] * 1e6, "--", lw=0.8, label="sensor (1 um, 1 um RMS noise)")
     ax.plot(res.t, xe[:, 0] * 1e6, "-", lw=1.4, label="estimator (pure inertia + force input, 25 Hz)")
@@ -73,11 +65,7 @@ def fig4(out: Path, duration_s: float | None = None) -> Path:
     ax.set_ylabel("x (um)")
     ax.set_title("maglev_estimator: 0.1 N 5 Hz disturbance (cf. Berkelman et al. Fig. 4)", fontsize=9)
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    p = out / "maglev_fig4_estimator.png"
-    fig.savefig(p, dpi=120)
-    plt.close(fig)
-    return p
+    return figure.save(fig, out / "maglev_fig4_estimator.png", dpi=120)
 
 
 def fig5(out: Path, duration_s: float | None = None) -> Path:
@@ -88,7 +76,7 @@ def fig5(out: Path, duration_s: float | None = None) -> Path:
     x = res.x_true
     gx, gy = x[:, 0] + GRIP_M * x[:, 4], x[:, 1] - GRIP_M * x[:, 3]
     f = res.channels["wall_force_n"]
-    plt = _plt()
+    plt = figure.pyplot()
     fig = plt.figure(figsize=(6, 5))
     ax = fig.add_subplot(projection="3d")
     ax.plot(gx * 1e3, gy * 1e3, f, lw=0.5)
@@ -96,11 +84,7 @@ def fig5(out: Path, duration_s: float | None = None) -> Path:
     ax.set_ylabel("y (mm)")
     ax.set_zlabel("|F| (N)")
     ax.set_title(f"maglev_box: 1 mm square virtual box, {res.t[-1]:.0f} s by hand (cf. Fig. 5)", fontsize=9)
-    fig.tight_layout()
-    p = out / "maglev_fig5_box.png"
-    fig.savefig(p, dpi=120)
-    plt.close(fig)
-    return p
+    return figure.save(fig, out / "maglev_fig5_box.png", dpi=120)
 
 
 def fig6(out: Path) -> Path:
@@ -109,7 +93,7 @@ def fig6(out: Path) -> Path:
     s = scenario.load(SCENARIOS / "maglev_collision.toml")
     runs = {"flexible flotor": Loop(s).run(), "rigid flotor": Loop(s.with_(**{"device.flotor": "rigid"})).run()}
     h = s.environment.compliance_centre_m[2]
-    plt = _plt()
+    plt = figure.pyplot()
     fig, (a1, a2, a3) = plt.subplots(3, 1, sharex=True, figsize=(7, 7))
     for (label, res), style in zip(runs.items(), ("-", ":")):
         x = res.x_true[:, 0] + h * res.x_true[:, 4]  # the compliance centre's x
@@ -134,11 +118,7 @@ def fig6(out: Path) -> Path:
     a3.legend(fontsize=7)
     a3.set_title(f"after the impact the structure rings at {f_ring:.1f} Hz", fontsize=8)
     a1.set_title("maglev_collision: 50 mm/s into a 23 N/mm, 0.165 N s/mm wall (cf. Fig. 6)", fontsize=9)
-    fig.tight_layout()
-    p = out / "maglev_fig6_collision.png"
-    fig.savefig(p, dpi=120)
-    plt.close(fig)
-    return p
+    return figure.save(fig, out / "maglev_fig6_collision.png", dpi=120)
 
 
 def fig3(out: Path) -> Path:
@@ -169,7 +149,7 @@ def fig_margins(out: Path) -> Path:
     factors = np.geomspace(0.4, 2.5, 15)
     s = scenario.load(SCENARIOS / f"{SCENARIO}.toml")
     rigid = s.with_(**{"device.flotor": "rigid"})
-    plt = _plt()
+    plt = figure.pyplot()
     fig, axes = plt.subplots(2, 3, sharex=True, sharey=True, figsize=(9, 5.5))
     for i, (name, ax) in enumerate(zip(AXES, axes.flat)):
         model = linearize.Model(s, i)
@@ -196,11 +176,7 @@ def fig_margins(out: Path) -> Path:
     axes[0, 0].legend(fontsize=7, loc="upper left")
     fig.suptitle("maglev_hover, every other axis at the paper's gains: the exact sampled-loop bound per axis",
                  fontsize=9)
-    fig.tight_layout()
-    p = out / "maglev_margins.png"
-    fig.savefig(p, dpi=120)
-    plt.close(fig)
-    return p
+    return figure.save(fig, out / "maglev_margins.png", dpi=120)
 
 
 def main(argv: list[str]) -> None:

@@ -25,6 +25,7 @@ SETTLE = Column("settling_time_s", "settling after contact", "s", fmt="{:.3f}", 
 LC_AMP = Column("limit_cycle_amplitude_m", "limit cycle", "mm", MM, "{:.1f}", rel=0.1)
 LC_F = Column("limit_cycle_frequency_hz", "at", "Hz", fmt="{:.1f}", rel=0.1)
 ENERGY = Column("energy_delivered_j", "energy delivered", "J", fmt="{:.3g}", tol=1e-3, rel=0.1)
+GROWTH = Column("stability_growth_per_cycle", "growth per cycle", fmt="{:.3f}", tol=0.005)  # < 1: decays
 LAG_1MS = {"device.motor_time_constant_s": 0.001}
 
 
@@ -59,13 +60,15 @@ def contact_row(name: str, columns: list[Column], overrides: dict | None = None,
 @table("kwon_table1", "Kwon & Song Table 1: the six shipped scenarios (nominal drive), and with the "
        "7 ms torque lag")
 def kwon_table1() -> Table:
-    cols = [SCENARIO, CONTACT_SPEED, BOUNCES, PEN, SSE, SETTLE, LC_AMP, ENERGY, STABLE]
+    cols = [SCENARIO, CONTACT_SPEED, BOUNCES, PEN, SSE, SETTLE, LC_AMP, ENERGY, VERDICT, GROWTH]
     rows = [contact_row(n, cols) for n in KWON_RUNS]
     rows += [contact_row(n, cols, LAG_7MS, f"{n}, drive = lag_7ms") for n in KWON_RUNS]
     return Table(cols, rows, "Nominal drive: 0.1 ms current loop, gearhead efficiency 0.9; lag_7ms: "
                  "the paper's 7 ms read as a torque lag, lossless gear. Settling and steady-state "
-                 "depth from first contact; a limit-cycling run has no settling time and its "
-                 "steady-state depth is a cycle mean.")
+                 "depth from first contact; a run that has not settled has no settling time and "
+                 "its steady-state depth is a cycle mean. The verdict is the growth-rate "
+                 "classifier's: an oscillation whose envelope shrinks (growth per cycle below 1) "
+                 "is stable even where it has not died out within the run.")
 
 
 def _slide(name: str) -> dict[str, object]:

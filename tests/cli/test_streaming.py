@@ -36,25 +36,32 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def rows_in(path: Path, entity: str) -> int:
-    """Rows of `entity` in an .rrd that is still being written (its whole messages)."""
+def snapshot(path: Path):
+    """A chunk stream of an .rrd that is still being written (its whole messages so far), or
+    None while it holds no recording yet."""
     from rerun.chunk import RrdReader
 
     if not path.exists() or logs.valid_prefix(path) <= 12:
-        return 0
+        return None
     cut = path.with_name(path.name + ".snapshot.rrd")
     cut.write_bytes(path.read_bytes()[: logs.valid_prefix(path)])
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         reader = RrdReader(cut)
         stores = reader.recordings()
-        if not stores:
-            return 0
-        store = reader.stream(store=stores[0]).filter(content=entity).collect()
-        try:
-            return store.reader("sim", contents=entity).to_arrow_table().num_rows
-        except ValueError:  # no tick sent yet: the file holds the static data only
-            return 0
+        return reader.stream(store=stores[0]) if stores else None
+
+
+def rows_in(path: Path, entity: str) -> int:
+    """Rows of `entity` in an .rrd that is still being written."""
+    stream = snapshot(path)
+    if stream is None:
+        return 0
+    store = stream.filter(content=entity).collect()
+    try:
+        return store.reader("sim", contents=entity).to_arrow_table().num_rows
+    except ValueError:  # no tick sent yet: the file holds the static data only
+        return 0
 
 
 @pytest.fixture
@@ -212,20 +219,11 @@ def test_sigkill_leaves_a_recording_with_every_tick_sent(tmp_path):
 
 
 def entities_in(path: Path) -> set[str]:
-    """Entity paths in an .rrd that is still being written (its whole messages)."""
-    from rerun.chunk import RrdReader
-
-    if not path.exists() or logs.valid_prefix(path) <= 12:
+    """Entity paths in an .rrd that is still being written."""
+    stream = snapshot(path)
+    if stream is None:
         return set()
-    cut = path.with_name(path.name + ".snapshot.rrd")
-    cut.write_bytes(path.read_bytes()[: logs.valid_prefix(path)])
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        reader = RrdReader(cut)
-        stores = reader.recordings()
-        if not stores:
-            return set()
-        summary = reader.stream(store=stores[0]).collect().summary()
+    summary = stream.collect().summary()
     return {line.split()[0] for line in summary.splitlines() if line.startswith("/")}
 
 

@@ -10,7 +10,7 @@ from click.testing import CliRunner
 
 from hapticbed import scenario as scn
 from hapticbed import sweep
-from hapticbed.analysis import bounds
+from hapticbed.analysis import bounds, docs_tables
 from hapticbed.analysis import zwidth as zw
 from hapticbed.cli import main
 
@@ -33,15 +33,7 @@ def test_characteristic_polynomial_equals_python_control_feedback():
     assert np.allclose(ours, theirs, atol=1e-9)
 
 
-CASES = [  # mass_kg, B, delay_ticks, estimator; (b+B)T/m from 0.001 to 0.55
-    (0.5, 0.0, 0, None),
-    (0.5, 5.0, 0, None),
-    (0.5, 1.0, 2, None),
-    (0.02, 2.0, 0, None),
-    (0.01, 5.0, 1, None),
-    (0.5, 2.0, 0, {"type": "filtered_difference", "cutoff_hz": 100.0, "order": 2}),
-    (0.5, 2.0, 0, {"type": "kalman", "process_noise": 1e4, "measurement_noise": 1e-9}),
-]
+CASES = docs_tables.ZWIDTH_1DOF_CASES  # the cases the docs' table quotes; (b+B)T/m 0.001 to 0.55
 
 
 def test_simulated_boundary_matches_exact_boundary_within_1_percent(tmp_path):

@@ -401,16 +401,8 @@ def log_into(res, recorder: Recorder) -> None:
         b = min(n, a + size)
         arrays = {c.name: getattr(res, c.name)[a:b] for c in recorder.columns if c.kind != "channel"}
         chans = {k: v[a:b] for k, v in chans_all.items()}
-        qt = truth.q_true(dev, arrays["qpos"])
-        jac = dev.jacobian_batch(qt)
-        tau = truth.joint_torque(dev, arrays["actuator_force"])
-        p = truth.power(dev, tau, arrays["qvel"])
-        e = truth.energy(p, res.scenario.servo_period_s, carry)
-        carry = (p[-1], e[-1])
-        x_true = dev.fk_batch(qt)
-        derived = {"x_true": x_true, "v_true": np.einsum("nij,nj->ni", jac, arrays["qvel"][:, dev.dof_adr]),
-                   "f_applied": truth.f_applied(jac, tau), "joint_torque": tau, "device_energy_j": e,
-                   "depth": res.renderer.depth(x_true), "hand_force": truth.hand_force(dev, arrays["actuator_force"])}
+        derived = truth.chunk_truth(dev, arrays, res.scenario.servo_period_s, carry)
+        carry = (derived["power"][-1], derived["device_energy_j"][-1])
         recorder.write(a, arrays, chans, derived)
     recorder.finish(res)
 

@@ -47,14 +47,9 @@ class Flusher:
         dev, renderer = self.loop.device, self.loop.renderer
         arrays = {f: c.array(f)[a:b] for f in FIELDS}
         chans = {name: v[a:b] for name, v in c.channels().items()}
-        qpos, qvel, actf = arrays["qpos"], arrays["qvel"], arrays["actuator_force"]
-        qt = truth.q_true(dev, qpos)
-        jac = dev.jacobian_batch(qt)
-        x_true = dev.fk_batch(qt)
-        tau = truth.joint_torque(dev, actf)
-        f_app = truth.f_applied(jac, tau)
-        p = truth.power(dev, tau, qvel)
-        e = truth.energy(p, self.dt, self.carry)
+        qvel = arrays["qvel"]
+        tr = truth.chunk_truth(dev, arrays, self.dt, self.carry)
+        qt, x_true, f_app, p, e = tr["q_true"], tr["x_true"], tr["f_applied"], tr["power"], tr["device_energy_j"]
         self.carry = (p[-1], e[-1])
         depth = renderer.depth(x_true)
         self.q_last = qt[-1]  # the last configuration: one encoder count on the verdict's signal
@@ -68,10 +63,7 @@ class Flusher:
             if bad.size:
                 self.first_bad = k0 + int(bad[0])
         if self.recorder is not None:
-            v_true = np.einsum("nij,nj->ni", jac, qvel[:, dev.dof_adr])
-            derived = {"x_true": x_true, "v_true": v_true, "f_applied": f_app, "joint_torque": tau,
-                       "device_energy_j": e, "depth": depth, "hand_force": truth.hand_force(dev, actf)}
-            self.recorder.write(k0, arrays, chans, derived)
+            self.recorder.write(k0, arrays, chans, tr)
         if self.keep:
             self.kept.append({**{f: arr.copy() for f, arr in arrays.items()},
                               **{"channel:" + k: v.copy() for k, v in chans.items()}})

@@ -59,6 +59,22 @@ def energy(p: np.ndarray, dt: float, carry: tuple[float, float] | None = None) -
     return np.cumsum(np.concatenate([[e_prev], terms]))[1:]
 
 
+
+def chunk_truth(dev, arrays: dict[str, np.ndarray], dt: float,
+                carry: tuple[float, float] | None = None) -> dict[str, np.ndarray | None]:
+    """The ground truth of one chunk of ticks from its qpos, qvel and actuator forces: the
+    true configuration q, the Jacobian, x_true, v_true, the joint torque, f_applied, the motor
+    power and cumulative energy (continued from `carry`, see `energy`) and the hand's force."""
+    qpos, qvel, actf = arrays["qpos"], arrays["qvel"], arrays["actuator_force"]
+    qt = q_true(dev, qpos)
+    jac = dev.jacobian_batch(qt)
+    tau = joint_torque(dev, actf)
+    p = power(dev, tau, qvel)
+    return {"q_true": qt, "jacobian": jac, "x_true": dev.fk_batch(qt),
+            "v_true": np.einsum("nij,nj->ni", jac, qvel[:, dev.dof_adr]), "joint_torque": tau,
+            "f_applied": f_applied(jac, tau), "power": p, "device_energy_j": energy(p, dt, carry),
+            "hand_force": hand_force(dev, actf)}
+
 class Result:
     """Everything a run produced. Series have one row per servo tick: `t`, the column table's
     fields (`q_meas`, `x_meas`, `v_est`, `f_cmd`, `tau_cmd`, `u_cmd`, `u_applied`, `qpos`,
